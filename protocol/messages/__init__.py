@@ -1,0 +1,94 @@
+"""Every message btfleet sends between processes, as msgspec Structs.
+
+``MESSAGES`` lists all top-level messages; the contract test and the JSON
+Schema export iterate over it.
+"""
+
+from .auction import AuctionAnnouncement, Award, AwardAck, Bid, BidKind, Evaluation, TaskTransfer, TransferAck
+from .bt import BtNode, BtStatus, BtTree, BtTreeRequest, NodeStatus
+from .common import SCHEMA_MAJOR, SCHEMA_MINOR, ErrorReply, Message, Point, Pose, Twist
+from .robot import (
+    Collisions,
+    HelpCall,
+    HelpReason,
+    RangeScan,
+    RegistrationReply,
+    RobotInfo,
+    RobotRegistration,
+    RobotState,
+    VelocityCommand,
+)
+from .station import DockAction, DockGrant, DockRequest, DockReservation, HelpList, HelpQuery, HelpRecord, StationInfo
+from .task import (
+    Drop,
+    GoTo,
+    Handover,
+    Pick,
+    SubmitReply,
+    SubTask,
+    Task,
+    TaskHeader,
+    TaskList,
+    TaskProgress,
+    TaskQuery,
+    TaskRecord,
+    TaskState,
+    TaskStatus,
+    TaskSubmission,
+    Wait,
+)
+from .world import (
+    Clock,
+    ClockMode,
+    MapInfo,
+    MapRequest,
+    ObstacleBrief,
+    OccupancyGrid,
+    RobotBrief,
+    StationSite,
+    StepDone,
+    WorldEvent,
+    WorldEventKind,
+    WorldMetrics,
+    WorldSnapshot,
+)
+
+MESSAGES: tuple[type[Message], ...] = (
+    Task,
+    TaskStatus,
+    TaskProgress,
+    TaskSubmission,
+    SubmitReply,
+    TaskQuery,
+    TaskList,
+    AuctionAnnouncement,
+    Bid,
+    Award,
+    AwardAck,
+    TaskTransfer,
+    TransferAck,
+    HelpCall,
+    RobotState,
+    VelocityCommand,
+    RobotRegistration,
+    RegistrationReply,
+    RobotInfo,
+    Clock,
+    StepDone,
+    OccupancyGrid,
+    MapRequest,
+    WorldSnapshot,
+    WorldEvent,
+    WorldMetrics,
+    StationInfo,
+    DockRequest,
+    DockReservation,
+    HelpQuery,
+    HelpList,
+    BtTree,
+    BtStatus,
+    BtTreeRequest,
+    ErrorReply,
+)
+
+__all__ = [name for name in dir() if not name.startswith("_")]

@@ -1,0 +1,126 @@
+"""What a robot and the world say about one robot: state, commands, registration, help.
+
+The world is the platform (seed 3.2): it takes velocity commands and reports
+pose, velocity and battery; the robot registers with it to get a body.
+"""
+
+from __future__ import annotations
+
+import enum
+from typing import Annotated
+
+import msgspec
+
+from .common import Capability, Count, Distance, Finite, Id, Message, Percent, Pose, SimTime, TaskId, Twist
+
+
+class Collisions(msgspec.Struct, kw_only=True):
+    """Collision counts by what was hit."""
+
+    wall: Count = 0
+    robot: Count = 0
+    obstacle: Count = 0
+
+
+class RangeScan(msgspec.Struct, kw_only=True):
+    """A planar range scan; ray i points at ``angle_min + i * angle_increment`` (robot frame).
+
+    Rays that hit nothing read ``range_max``.
+    """
+
+    angle_min: Finite = -3.14159
+    angle_increment: Finite = 0.0
+    range_max: Annotated[float, msgspec.Meta(gt=0, le=1000)] = 5.0
+    ranges: Annotated[list[Annotated[float, msgspec.Meta(ge=0, le=1000)]], msgspec.Meta(max_length=4096)] = []
+
+
+class RobotState(Message, kw_only=True):
+    """The world's report on one robot at one step."""
+
+    robot: Id
+    pose: Pose
+    velocity: Twist = msgspec.field(default_factory=Twist)
+    battery_pct: Percent
+    docked: bool = False
+    dock_station: Id | None = None
+    odometer_m: Distance = 0.0
+    collisions: Collisions = msgspec.field(default_factory=Collisions)
+    scan: RangeScan = msgspec.field(default_factory=RangeScan)
+    #: True when the battery is empty and the robot cannot move.
+    immobile: bool = False
+    stamp: SimTime
+    step: Count = 0
+
+
+class VelocityCommand(Message, kw_only=True):
+    """Linear and angular velocity for one robot, in m/s and rad/s."""
+
+    robot: Id
+    v: Finite
+    w: Finite
+    stamp: SimTime = 0.0
+    seq: Count = 0
+
+
+class RobotRegistration(Message, kw_only=True):
+    """A robot asks the world for a body with these limits."""
+
+    robot: Id
+    radius_m: Annotated[float, msgspec.Meta(gt=0, le=5)] = 0.25
+    mass_kg: Annotated[float, msgspec.Meta(gt=0, le=10000)] = 20.0
+    max_v: Annotated[float, msgspec.Meta(gt=0, le=10)] = 0.5
+    max_w: Annotated[float, msgspec.Meta(gt=0, le=20)] = 1.5
+    max_acc: Annotated[float, msgspec.Meta(gt=0, le=50)] = 0.5
+    capabilities: list[Capability] = []
+    #: Where to appear; None lets the world pick a free station dock or scenario spawn.
+    spawn: Pose | None = None
+    battery_capacity_wh: Annotated[float, msgspec.Meta(gt=0, le=1e6)] | None = None
+    battery_health: Annotated[float, msgspec.Meta(gt=0, le=1)] | None = None
+    initial_battery_pct: Percent | None = None
+
+
+class RegistrationReply(Message, kw_only=True):
+    """The world's answer to a registration: where the body is, or why it was refused."""
+
+    robot: Id
+    accepted: bool
+    spawn: Pose | None = None
+    error: str = ""
+    field: str = ""
+
+
+class HelpReason(enum.StrEnum):
+    """Why a robot calls for help (seed 3.2.1: it always says why)."""
+
+    PERCEPTION = "perception"
+    IMMOBILE = "immobile"
+    BATTERY = "battery"
+    CANNOT_RETURN = "cannot_return"
+    TRANSFER_FAILED = "transfer_failed"
+    STUCK = "stuck"
+    OTHER = "other"
+
+
+class HelpCall(Message, kw_only=True):
+    """The recurrent help signal: robot, position and reason, re-sent with a rising ``seq``."""
+
+    robot: Id
+    pose: Pose
+    reason: HelpReason
+    text: str = ""
+    task_id: TaskId | None = None
+    battery_pct: Percent = 0.0
+    seq: Count = 0
+    t: SimTime = 0.0
+
+
+class RobotInfo(Message, kw_only=True):
+    """A robot's public description, published when it joins and on change."""
+
+    robot: Id
+    capabilities: list[Capability] = []
+    max_v: Annotated[float, msgspec.Meta(gt=0, le=10)] = 0.5
+    committed_task: TaskId | None = None
+    cid_rows: Count = 0
+    cid_trained_at: SimTime | None = None
+    t: SimTime = 0.0

@@ -1,0 +1,134 @@
+"""The world's clock, lockstep handshake, static map and monitor snapshots.
+
+Simulated time is the only time: every other process reads it from ``Clock``.
+In lockstep the world advances a step only after every participant has sent
+``StepDone`` for the previous one.
+"""
+
+from __future__ import annotations
+
+import enum
+from typing import Annotated
+
+import msgspec
+
+from .common import Count, Id, Message, Metres, Percent, Point, Pose, SimTime
+
+
+class ClockMode(enum.StrEnum):
+    FREE = "free"
+    LOCKSTEP = "lockstep"
+
+
+class Clock(Message, kw_only=True):
+    """The current simulated time; published once per world step."""
+
+    t: SimTime
+    step: Count
+    dt: Annotated[float, msgspec.Meta(gt=0, le=10)]
+    mode: ClockMode = ClockMode.FREE
+    #: Simulated seconds per wall second requested (free mode).
+    speed: Annotated[float, msgspec.Meta(gt=0, le=1e6)] = 1.0
+    running: bool = True
+
+
+class StepDone(Message, kw_only=True):
+    """A participant has published everything for ``step`` (lockstep)."""
+
+    participant: Id
+    role: str = "robot"
+    step: Count
+
+
+class StationSite(msgspec.Struct, kw_only=True):
+    """A station as the map defines it: pose and dock positions."""
+
+    id: Id
+    pose: Pose
+    docks: list[Point] = []
+
+
+class MapInfo(msgspec.Struct, kw_only=True):
+    """Occupancy-grid geometry: cell (0, 0) is the lower-left cell, at ``origin``."""
+
+    name: str
+    resolution: Annotated[float, msgspec.Meta(gt=0, le=100)]
+    width: Annotated[int, msgspec.Meta(ge=1, le=20000)]
+    height: Annotated[int, msgspec.Meta(ge=1, le=20000)]
+    origin: Pose
+
+
+class OccupancyGrid(Message, kw_only=True):
+    """The static map: row-major cells from the bottom row, 0 free, 100 occupied, -1 unknown.
+
+    ``data`` holds one signed byte per cell.
+    """
+
+    info: MapInfo
+    data: bytes
+    stations: list[StationSite] = []
+    spawns: list[Pose] = []
+
+
+class MapRequest(Message, kw_only=True):
+    """Ask the world's map queryable for the static map."""
+
+    include_grid: bool = True
+
+
+class ObstacleBrief(msgspec.Struct, kw_only=True, array_like=True):
+    """A dynamic obstacle in a snapshot: id, position and radius."""
+
+    id: Id
+    x: Metres
+    y: Metres
+    radius: Annotated[float, msgspec.Meta(gt=0, le=100)]
+
+
+class RobotBrief(msgspec.Struct, kw_only=True, array_like=True):
+    """A robot in a snapshot: id, pose, battery and docked flag."""
+
+    id: Id
+    x: Metres
+    y: Metres
+    theta: Annotated[float, msgspec.Meta(ge=-1e3, le=1e3)]
+    battery_pct: Percent
+    docked: bool
+
+
+class WorldSnapshot(Message, kw_only=True):
+    """A compact view of everything that moves, for monitors."""
+
+    t: SimTime
+    step: Count
+    robots: list[RobotBrief] = []
+    obstacles: list[ObstacleBrief] = []
+
+
+class WorldEventKind(enum.StrEnum):
+    COLLISION = "collision"
+    DOCKED = "docked"
+    UNDOCKED = "undocked"
+    REGISTERED = "registered"
+    REJECTED = "rejected"
+    BATTERY_EMPTY = "battery_empty"
+
+
+class WorldEvent(Message, kw_only=True):
+    """Something that happened in the world: a collision, a docking, a rejected command."""
+
+    t: SimTime
+    kind: WorldEventKind
+    robot: Id | None = None
+    other: str = ""
+    detail: str = ""
+
+
+class WorldMetrics(Message, kw_only=True):
+    """Totals the world reports at shutdown."""
+
+    t: SimTime
+    steps: Count
+    robots: dict[str, dict[str, float]] = {}
+    rejected_commands: Count = 0
+    step_cpu_ms_mean: Annotated[float, msgspec.Meta(ge=0)] = 0.0

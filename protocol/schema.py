@@ -1,0 +1,87 @@
+"""JSON Schema export of every message, and the contract check against the committed copy.
+
+The committed schemas under ``protocol/schemas/`` are the contract. Changing a
+message without regenerating them fails the contract test, naming the message
+and the field, so every contract change is deliberate.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import msgspec
+
+from .messages import MESSAGES, SCHEMA_MAJOR, SCHEMA_MINOR
+
+SCHEMA_DIR = Path(__file__).with_name("schemas")
+INFINITY_NOTE = (
+    "msgpack on the wire carries IEEE floats, so an infinite BID is sent as +inf. JSON exports write "
+    'non-finite floats as the strings "Infinity", "-Infinity" and "NaN".'
+)
+
+
+def message_schema(msg_type: type) -> dict[str, Any]:
+    """The JSON Schema of one message, with the schema version and the infinity rule stated."""
+    schema = msgspec.json.schema(msg_type)
+    schema["$comment"] = f"btfleet protocol {SCHEMA_MAJOR}.{SCHEMA_MINOR}. {INFINITY_NOTE}"
+    return schema
+
+
+def all_schemas() -> dict[str, dict[str, Any]]:
+    return {m.__name__: message_schema(m) for m in MESSAGES}
+
+
+def write_schemas(out: Path) -> list[Path]:
+    """Write ``<Message>.json`` for every message into ``out``; return the paths written."""
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, schema in all_schemas().items():
+        path = out / f"{name}.json"
+        path.write_text(json.dumps(schema, indent=2, sort_keys=True) + "\n")
+        written.append(path)
+    return written
+
+
+def _diff(old: Any, new: Any, path: str, out: list[str]) -> None:
+    if isinstance(old, dict) and isinstance(new, dict):
+        for key in sorted(set(old) | set(new)):
+            where = f"{path}.{key}" if path else key
+            if key not in new:
+                out.append(f"{where}: removed from the code")
+            elif key not in old:
+                out.append(f"{where}: added in the code")
+            else:
+                _diff(old[key], new[key], where, out)
+    elif old != new:
+        out.append(f"{path}: committed {json.dumps(old)}, code {json.dumps(new)}")
+
+
+def describe(path: str) -> str:
+    """Turn ``$defs.Bid.properties.value.minimum`` into ``message Bid, field value (minimum)``."""
+    parts = path.split(".")
+    if len(parts) >= 4 and parts[0] == "$defs" and parts[2] == "properties":
+        rest = f" ({'.'.join(parts[4:])})" if len(parts) > 4 else ""
+        return f"message {parts[1]}, field {parts[3]}{rest}"
+    if len(parts) >= 2 and parts[0] == "$defs":
+        return f"message {parts[1]} ({'.'.join(parts[2:])})"
+    return path
+
+
+def contract_differences(committed_dir: Path = SCHEMA_DIR) -> list[str]:
+    """Every difference between the code's schemas and the committed ones, one readable line each."""
+    problems: list[str] = []
+    current = all_schemas()
+    committed_files = {p.stem: p for p in committed_dir.glob("*.json")}
+    for name in sorted(set(current) - set(committed_files)):
+        problems.append(f"{name}: message has no committed schema {committed_dir / (name + '.json')}")
+    for name in sorted(set(committed_files) - set(current)):
+        problems.append(f"{name}: committed schema has no message in the code")
+    for name in sorted(set(current) & set(committed_files)):
+        lines: list[str] = []
+        _diff(json.loads(committed_files[name].read_text()), current[name], "", lines)
+        problems += [
+            f"{name}.json: {describe(line.split(':', 1)[0])}: {line.split(':', 1)[1].strip()}" for line in lines
+        ]
+    return problems

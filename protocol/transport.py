@@ -1,0 +1,320 @@
+"""The one place that opens Zenoh sessions, plus the per-process inbox and node.
+
+Settings come from CLI options and ``BTFLEET_*`` environment variables.
+Multicast scouting is off unless asked for: endpoints are explicit.
+
+Zenoh calls back on its own threads. ``Inbox`` turns those callbacks into one
+ordered, thread-safe queue that the process's single main loop drains; payloads
+are decoded there, and bad ones are logged, counted and dropped.
+"""
+
+from __future__ import annotations
+
+import collections
+import json
+import logging
+import os
+import threading
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+import zenoh
+
+from .codec import ProtocolError, decode, encode
+from .keys import KeyGrammarError, KeyParts, Keys, Topic
+from .messages import Message
+
+log = logging.getLogger("btfleet.transport")
+
+DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
+MODES = ("client", "peer", "router")
+
+
+class TransportError(RuntimeError):
+    """Settings that cannot open a session, with the reason."""
+
+
+def _split(value: str | None) -> list[str]:
+    return [v.strip() for v in (value or "").split(",") if v.strip()]
+
+
+@dataclass
+class TransportSettings:
+    """How a process joins Zenoh. ``from_env`` reads ``BTFLEET_MODE``, ``BTFLEET_CONNECT``,
+    ``BTFLEET_LISTEN``, ``BTFLEET_MULTICAST`` and ``BTFLEET_LEASE_MS``."""
+
+    mode: str = "client"
+    connect: list[str] = field(default_factory=list)
+    listen: list[str] = field(default_factory=list)
+    multicast: bool = False
+    #: Transport lease in ms: how long a hung peer stays "alive". Zenoh's default is 10 s.
+    lease_ms: int | None = None
+
+    @classmethod
+    def from_env(cls, env: dict[str, str] | None = None, **overrides: Any) -> TransportSettings:
+        env = os.environ if env is None else env
+        settings = cls(
+            mode=env.get("BTFLEET_MODE", "client"),
+            connect=_split(env.get("BTFLEET_CONNECT")),
+            listen=_split(env.get("BTFLEET_LISTEN")),
+            multicast=env.get("BTFLEET_MULTICAST", "0").lower() in ("1", "true", "yes", "on"),
+            lease_ms=int(env["BTFLEET_LEASE_MS"]) if env.get("BTFLEET_LEASE_MS") else None,
+        )
+        for name, value in overrides.items():
+            if value not in (None, [], ()):
+                setattr(settings, name, list(value) if isinstance(value, tuple) else value)
+        settings.validate()
+        return settings
+
+    def validate(self) -> None:
+        if self.mode not in MODES:
+            raise TransportError(f"unknown Zenoh mode {self.mode!r}: use one of {', '.join(MODES)}")
+        for endpoint in [*self.connect, *self.listen]:
+            if "/" not in endpoint:
+                raise TransportError(f"endpoint {endpoint!r} needs a protocol, e.g. tcp/127.0.0.1:7447")
+        if self.lease_ms is not None and not 100 <= self.lease_ms <= 600_000:
+            raise TransportError(f"lease {self.lease_ms} ms is out of range 100..600000")
+
+    def environment(self) -> dict[str, str]:
+        """These settings as ``BTFLEET_*`` variables, for child processes."""
+        env = {"BTFLEET_MODE": self.mode, "BTFLEET_CONNECT": ",".join(self.connect)}
+        if self.listen:
+            env["BTFLEET_LISTEN"] = ",".join(self.listen)
+        if self.lease_ms:
+            env["BTFLEET_LEASE_MS"] = str(self.lease_ms)
+        return env
+
+    def zenoh_config(self) -> zenoh.Config:
+        self.validate()
+        connect = self.connect or ([DEFAULT_ROUTER] if self.mode == "client" else [])
+        cfg = zenoh.Config()
+        cfg.insert_json5("mode", json.dumps(self.mode))
+        cfg.insert_json5("scouting/multicast/enabled", json.dumps(self.multicast))
+        # Without this a session waits 500 ms for scouting before it opens.
+        cfg.insert_json5("scouting/delay", "0")
+        if connect:
+            cfg.insert_json5("connect/endpoints", json.dumps(connect))
+        if self.listen:
+            cfg.insert_json5("listen/endpoints", json.dumps(self.listen))
+        if self.mode != "client":
+            # Peers behind a router hear each other only through gossip.
+            cfg.insert_json5("scouting/gossip/enabled", "true")
+        if self.lease_ms:
+            cfg.insert_json5("transport/link/tx/lease", str(self.lease_ms))
+            cfg.insert_json5("transport/link/tx/keep_alive", "4")
+        return cfg
+
+
+def open_session(settings: TransportSettings) -> zenoh.Session:
+    """Open a Zenoh session; a failure names the endpoints it tried."""
+    try:
+        return zenoh.open(settings.zenoh_config())
+    except zenoh.ZError as exc:
+        where = ", ".join(settings.connect or settings.listen) or "(no endpoints)"
+        raise TransportError(f"cannot open a Zenoh {settings.mode} session on {where}: {exc}") from exc
+
+
+@dataclass
+class Envelope:
+    """One received message: its key, parsed key parts and decoded message.
+
+    ``query`` is set for queryable requests; answer with ``Node.reply``.
+    """
+
+    key: str
+    parts: KeyParts
+    msg: Message
+    query: Any = None
+
+
+@dataclass
+class LivelinessChange:
+    """A liveliness token that appeared (``alive``) or vanished."""
+
+    key: str
+    role: str
+    id: str
+    alive: bool
+
+
+class Inbox:
+    """Thread-safe, ordered queue of raw samples, decoded when the main loop drains it."""
+
+    def __init__(self, keys: Keys, name: str = "") -> None:
+        self.keys = keys
+        self.name = name
+        self._queue: collections.deque = collections.deque()
+        self._wakeup = threading.Event()
+        self.received = 0
+        #: Rejected payloads counted by reason class: "<topic>: <type>".
+        self.rejected: collections.Counter[str] = collections.Counter()
+
+    # Zenoh threads call these -------------------------------------------------
+    def on_sample(self, sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.DELETE:
+            return
+        self._queue.append((str(sample.key_expr), sample.payload.to_bytes(), None))
+        self._wakeup.set()
+
+    def on_query(self, query: zenoh.Query) -> None:
+        payload = query.payload.to_bytes() if query.payload is not None else b""
+        self._queue.append((str(query.key_expr), payload, query))
+        self._wakeup.set()
+
+    def on_liveliness(self, sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        parts = key.split("/")
+        alive = sample.kind == zenoh.SampleKind.PUT
+        if len(parts) == 5:
+            self._queue.append((key, LivelinessChange(key, parts[2], parts[3], alive), None))
+            self._wakeup.set()
+
+    # The main loop calls these -----------------------------------------------
+    def wait(self, timeout: float | None = None) -> bool:
+        """Block until something arrives (or ``timeout`` seconds pass)."""
+        got = self._wakeup.wait(timeout)
+        self._wakeup.clear()
+        return got or bool(self._queue)
+
+    def __len__(self) -> int:
+        return len(self._queue)
+
+    def drain(self) -> list[Envelope | LivelinessChange]:
+        """Everything received so far, in arrival order; malformed payloads are dropped and counted."""
+        out: list[Envelope | LivelinessChange] = []
+        while self._queue:
+            key, payload, query = self._queue.popleft()
+            if isinstance(payload, LivelinessChange):
+                out.append(payload)
+                continue
+            self.received += 1
+            envelope = self._decode(key, payload, query)
+            if envelope is not None:
+                out.append(envelope)
+        return out
+
+    def _decode(self, key: str, payload: bytes, query: Any) -> Envelope | None:
+        try:
+            parts = self.keys.parse(key)
+            return Envelope(key, parts, decode(payload, parts.topic.type, key), query)
+        except (ProtocolError, KeyGrammarError) as exc:
+            kind = type(exc).__name__
+            self.rejected[f"{key.split('/')[4] if key.count('/') >= 4 else key}: {kind}"] += 1
+            log.warning("%s dropped a message: %s", self.name or "inbox", exc)
+            if query is not None:
+                _reply_error(query, str(exc))
+            return None
+
+
+def _reply_error(query: Any, text: str) -> None:
+    from .messages import ErrorReply
+
+    try:
+        query.reply(query.key_expr, encode(ErrorReply(error=text)))
+    finally:
+        query.drop()
+
+
+class Node:
+    """One process's presence in a fleet: its session, keys, liveliness and inbox.
+
+    ``Node(settings, "demo", "robot", "r1")`` opens a session; ``publish``,
+    ``subscribe``, ``serve``, ``query`` and ``reply`` speak in topics, never raw keys.
+    """
+
+    def __init__(self, settings: TransportSettings, fleet: str, role: str, id_: str) -> None:
+        self.keys = Keys(fleet)
+        self.role, self.id = role, id_
+        self.session = open_session(settings)
+        self.inbox = Inbox(self.keys, f"{role} {id_}")
+        self.sent = 0
+        self._declared: list[Any] = []
+        self._publishers: dict[str, Any] = {}
+        #: Test-only hook: called with (key, payload); returning False drops the message.
+        self.send_filter: Callable[[str, bytes], bool] | None = None
+
+    def key(self, topic: Topic, subject: str | None = None) -> str:
+        role = self.role if self.role in topic.roles else None
+        return self.keys.key(topic, self.id, subject, role)
+
+    def publish(self, topic: Topic, msg: Message, subject: str | None = None) -> None:
+        """Publish ``msg`` on the key this node speaks for ``topic``."""
+        if not isinstance(msg, topic.type):
+            raise TypeError(f"topic {topic.name!r} carries {topic.type.__name__}, not {type(msg).__name__}")
+        key = self.key(topic, subject)
+        payload = encode(msg)
+        if self.send_filter is not None and not self.send_filter(key, payload):
+            return
+        publisher = self._publishers.get(key)
+        if publisher is None:
+            publisher = self._publishers[key] = self.session.declare_publisher(key)
+        publisher.put(payload)
+        self.sent += 1
+
+    def subscribe(self, key_exprs: str | Iterable[str]) -> None:
+        """Deliver samples on these key expressions into this node's inbox."""
+        for key_expr in [key_exprs] if isinstance(key_exprs, str) else key_exprs:
+            self._declared.append(self.session.declare_subscriber(key_expr, self.inbox.on_sample))
+
+    def watch_liveliness(self, role: str = "*") -> None:
+        """Deliver appearing and vanishing liveliness tokens (current ones included) into the inbox."""
+        self._declared.append(
+            self.session.liveliness().declare_subscriber(
+                self.keys.alive_all(role), self.inbox.on_liveliness, history=True
+            )
+        )
+
+    def declare_alive(self) -> None:
+        """Declare this process's liveliness token; it vanishes when the process dies."""
+        self._declared.append(self.session.liveliness().declare_token(self.keys.alive(self.role, self.id)))
+
+    def serve(self, topic: Topic) -> None:
+        """Declare the queryable this node serves for ``topic``; requests arrive in the inbox."""
+        self._declared.append(self.session.declare_queryable(self.key(topic), self.inbox.on_query))
+
+    def reply(self, envelope: Envelope, msg: Message) -> None:
+        """Answer a queryable request taken from the inbox."""
+        try:
+            envelope.query.reply(envelope.query.key_expr, encode(msg))
+        finally:
+            envelope.query.drop()
+
+    def query(
+        self, topic: Topic, speaker: str, request: Message, timeout: float = 2.0, role: str | None = None
+    ) -> list[Message]:
+        """Ask the queryable(s) of ``speaker`` (``"*"`` for all) and decode every answer.
+
+        An answer of the wrong type comes back as ``ErrorReply``; undecodable ones raise ``ProtocolError``.
+        """
+        from .messages import ErrorReply
+
+        key = self.keys.key(topic, speaker, None, role)
+        answers: list[Message] = []
+        for reply in self.session.get(key, payload=encode(request), timeout=timeout):
+            if reply.ok is None:
+                answers.append(ErrorReply(error=f"query {key} failed: {reply.err.payload.to_string()}"))
+                continue
+            data, rkey = reply.ok.payload.to_bytes(), str(reply.ok.key_expr)
+            try:
+                answers.append(decode(data, topic.reply, rkey))
+            except ProtocolError:
+                answers.append(decode(data, ErrorReply, rkey))
+        return answers
+
+    def close(self) -> None:
+        """Undeclare everything and close the session (an open session can hang the exit)."""
+        for item in reversed(self._declared + list(self._publishers.values())):
+            try:
+                item.undeclare()
+            except Exception:  # already gone with a dying session
+                pass
+        self._declared.clear()
+        self._publishers.clear()
+        self.session.close()
+
+    def __enter__(self) -> Node:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -1,0 +1,4 @@
+"""The robot process: its behavior tree, planner, Context Information Database and bidder.
+
+It imports ``protocol`` and never ``station`` or ``world_server``.
+"""

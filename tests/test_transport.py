@@ -1,0 +1,145 @@
+"""Transport settings, real Zenoh sessions on loopback, the inbox, liveliness and queryables."""
+
+from __future__ import annotations
+
+import logging
+
+import msgspec
+import pytest
+
+from protocol import keys
+from protocol.logs import setup_logging
+from protocol.messages import ErrorReply, HelpCall, HelpReason, MapRequest, OccupancyGrid, Pose
+from protocol.transport import Envelope, LivelinessChange, TransportError, TransportSettings
+from tests.conftest import wait_for
+from tests.strategies import minimal
+
+
+def test_settings_from_env_and_overrides():
+    env = {"BTFLEET_MODE": "peer", "BTFLEET_CONNECT": "tcp/127.0.0.1:1, tcp/127.0.0.1:2", "BTFLEET_LEASE_MS": "900"}
+    s = TransportSettings.from_env(env)
+    assert (s.mode, s.connect, s.lease_ms, s.multicast) == ("peer", ["tcp/127.0.0.1:1", "tcp/127.0.0.1:2"], 900, False)
+    s = TransportSettings.from_env(env, mode="client", connect=["tcp/127.0.0.1:3"])
+    assert (s.mode, s.connect) == ("client", ["tcp/127.0.0.1:3"])
+    assert TransportSettings.from_env(s.environment()).connect == ["tcp/127.0.0.1:3"]
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        (TransportSettings(mode="broker"), "unknown Zenoh mode 'broker'"),
+        (TransportSettings(connect=["127.0.0.1:7447"]), "needs a protocol"),
+        (TransportSettings(lease_ms=5), "out of range"),
+    ],
+)
+def test_bad_settings_are_explained(settings, message):
+    with pytest.raises(TransportError, match=message):
+        settings.zenoh_config()
+
+
+def test_publish_subscribe_through_router(make_node):
+    a, b = make_node("robot", "r1"), make_node("station", "s1")
+    b.subscribe(b.keys.any_speaker(keys.HELP))
+    call = HelpCall(robot="r1", pose=Pose(x=1, y=2), reason=HelpReason.IMMOBILE, seq=3)
+
+    def received():
+        a.publish(keys.HELP, call)
+        return [e for e in b.inbox.drain() if isinstance(e, Envelope)]
+
+    got = wait_for(received, what="the help call")
+    assert got[0].msg == call and got[0].key == "btfleet/" + a.keys.fleet + "/robot/r1/help"
+
+
+def test_malformed_message_is_logged_counted_and_dropped(make_node, caplog):
+    a, b = make_node("robot", "r1"), make_node("station", "s1")
+    b.subscribe(b.keys.any_speaker(keys.HELP))
+    good = HelpCall(robot="r1", pose=Pose(x=0, y=0), reason=HelpReason.OTHER)
+    key = a.key(keys.HELP)
+    caplog.set_level(logging.WARNING)
+
+    def received():
+        a.session.put(key, b"\xc1garbage")
+        a.session.put(key, msgspec.msgpack.encode({"robot": 5}))
+        a.publish(keys.HELP, good)
+        return [e for e in b.inbox.drain() if isinstance(e, Envelope)]
+
+    got = wait_for(received, what="the good help call after two bad ones")
+    assert all(e.msg == good for e in got)
+    assert b.inbox.rejected["help: ProtocolError"] >= 2
+    assert "bad HelpCall on " + key in caplog.text
+
+
+def test_liveliness_appears_and_vanishes(make_node):
+    watcher = make_node("station", "s1")
+    watcher.watch_liveliness("robot")
+    robot = make_node("robot", "r7")
+    robot.declare_alive()
+    changes: list[LivelinessChange] = []
+
+    def seen(alive: bool):
+        changes.extend(c for c in watcher.inbox.drain() if isinstance(c, LivelinessChange))
+        return any(c.id == "r7" and c.alive is alive for c in changes)
+
+    wait_for(lambda: seen(True), what="r7's token")
+    robot.close()
+    wait_for(lambda: seen(False), what="r7's token to vanish")
+
+
+def test_queryable_answers_from_the_main_loop(make_node):
+    world, client = make_node("world", keys.WORLD_ID), make_node("client", "c1")
+    world.serve(keys.MAP)
+    grid = minimal(OccupancyGrid)
+    import threading
+
+    def serve_once():
+        wait_for(lambda: len(world.inbox), what="the map query")
+        for env in world.inbox.drain():
+            world.reply(env, grid)
+
+    thread = threading.Thread(target=serve_once)
+    thread.start()
+    answers = client.query(keys.MAP, keys.WORLD_ID, MapRequest(), timeout=5)
+    thread.join()
+    assert answers == [grid]
+
+
+def test_bad_query_gets_an_error_reply(make_node):
+    world, client = make_node("world", keys.WORLD_ID), make_node("client", "c1")
+    world.serve(keys.MAP)
+    import threading
+
+    stop = threading.Event()
+
+    def loop():
+        while not stop.is_set():
+            world.inbox.wait(0.05)
+            world.inbox.drain()  # the bad request is answered with an ErrorReply and dropped
+
+    thread = threading.Thread(target=loop)
+    thread.start()
+    try:
+        replies = list(client.session.get(client.keys.key(keys.MAP, keys.WORLD_ID), payload=b"\x01\x02", timeout=5))
+    finally:
+        stop.set()
+        thread.join()
+    from protocol import decode
+
+    answer = decode(replies[0].ok.payload.to_bytes(), ErrorReply)
+    assert "bad MapRequest" in answer.error
+
+
+def test_logging_plain_and_json(capsys):
+    import io
+    import json
+
+    buf = io.StringIO()
+    setup_logging("robot r3", "INFO", json_lines=True, stream=buf)
+    logging.getLogger("x").info("won %s", "s1-0002")
+    line = json.loads(buf.getvalue())
+    assert line["process"] == "robot r3" and line["msg"] == "won s1-0002"
+    buf = io.StringIO()
+    setup_logging("station s1", "DEBUG", stream=buf)
+    logging.getLogger("y").debug("hello")
+    assert "DEBUG station s1: hello" in buf.getvalue()
+    with pytest.raises(ValueError, match="unknown log level 'LOUD'"):
+        setup_logging("x", "LOUD")
