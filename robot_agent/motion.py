@@ -1,0 +1,169 @@
+"""Path following and reactive avoidance: waypoints in, (v, w) velocity commands out.
+
+Pure pursuit steers towards a carrot on the path; a DWA-style sampler then picks
+the admissible (v, w) closest to that wish that keeps clear of what the range
+scan sees (walls, robots, people). A robot that makes no progress for a while
+backs off and asks for a replan. Everything here is pure computation on the
+robot's pose, scan and simulated time, so it is deterministic.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from protocol.messages import Pose, RangeScan
+
+
+@dataclass(frozen=True)
+class MotionLimits:
+    """What the base can do and how careful to be."""
+
+    max_v: float = 0.5
+    max_w: float = 1.5
+    max_acc: float = 0.5
+    radius: float = 0.25
+    #: Extra distance kept to anything the scan sees.
+    clearance: float = 0.15
+    lookahead: float = 0.8
+    goal_tolerance: float = 0.3
+    #: Time horizon over which a candidate (v, w) must stay collision-free.
+    horizon_s: float = 1.5
+    stuck_after_s: float = 6.0
+    backoff_s: float = 1.5
+
+
+def wrap(angle: float) -> float:
+    """Angle wrapped into (-pi, pi]."""
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+def carrot(
+    path: list[tuple[float, float]], index: int, x: float, y: float, lookahead: float
+) -> tuple[int, float, float]:
+    """The first path point at least ``lookahead`` away, searching forward from ``index``.
+
+    Returns the new index (waypoints already passed are skipped) and the carrot.
+    """
+    while index < len(path) - 1 and math.dist((x, y), path[index]) < lookahead:
+        index += 1
+    return index, path[index][0], path[index][1]
+
+
+def pure_pursuit(pose: Pose, target: tuple[float, float], limits: MotionLimits) -> tuple[float, float]:
+    """The (v, w) wish that curves towards ``target``; slows down to turn on the spot when facing away."""
+    dx, dy = target[0] - pose.x, target[1] - pose.y
+    distance = math.hypot(dx, dy)
+    heading_error = wrap(math.atan2(dy, dx) - pose.theta)
+    if abs(heading_error) > math.pi / 3:
+        return 0.0, math.copysign(limits.max_w, heading_error)
+    v = min(limits.max_v, distance) * math.cos(heading_error)
+    curvature = 2.0 * math.sin(heading_error) / max(distance, 1e-6)
+    w = max(-limits.max_w, min(limits.max_w, v * curvature + 1.5 * heading_error * (v < 0.05)))
+    return max(0.0, v), w
+
+
+def scan_points(scan: RangeScan) -> np.ndarray:
+    """Obstacle points in the robot frame (N x 2) for rays that hit something."""
+    ranges = np.asarray(scan.ranges, dtype=float)
+    if ranges.size == 0:
+        return np.zeros((0, 2))
+    angles = scan.angle_min + scan.angle_increment * np.arange(ranges.size)
+    hit = ranges < scan.range_max * 0.999
+    return np.column_stack((ranges[hit] * np.cos(angles[hit]), ranges[hit] * np.sin(angles[hit])))
+
+
+def _trajectory(v: float, w: float, horizon: float, steps: int = 6) -> np.ndarray:
+    t = np.linspace(horizon / steps, horizon, steps)
+    if abs(w) < 1e-6:
+        return np.column_stack((v * t, np.zeros_like(t)))
+    return np.column_stack((v / w * np.sin(w * t), v / w * (1 - np.cos(w * t))))
+
+
+def min_clearance(points: np.ndarray, v: float, w: float, horizon: float) -> float:
+    """Smallest distance from the arc of (v, w) over ``horizon`` to any scan point (robot frame)."""
+    if points.shape[0] == 0:
+        return math.inf
+    traj = _trajectory(v, w, horizon)
+    d = np.linalg.norm(points[None, :, :] - traj[:, None, :], axis=2)
+    return float(d.min())
+
+
+def avoid(
+    wish: tuple[float, float], current: tuple[float, float], points: np.ndarray, limits: MotionLimits, dt: float
+) -> tuple[float, float]:
+    """The admissible (v, w) nearest the wish whose arc stays ``radius + clearance`` from every point.
+
+    Candidates are limited by acceleration from the current velocity (the dynamic window); if none is
+    safe the robot turns in place towards open space, or stops.
+    """
+    safe = limits.radius + limits.clearance
+    if min_clearance(points, wish[0], wish[1], limits.horizon_s) > safe:
+        return wish
+    dv = limits.max_acc * max(dt, 0.05) * 4
+    vs = np.clip(np.linspace(current[0] - dv, current[0] + dv, 7), 0.0, limits.max_v)
+    ws = np.linspace(-limits.max_w, limits.max_w, 11)
+    best, best_cost = (0.0, 0.0), math.inf
+    for v in np.unique(vs):
+        for w in ws:
+            gap = min_clearance(points, float(v), float(w), limits.horizon_s)
+            if gap <= safe:
+                continue
+            cost = abs(v - wish[0]) / limits.max_v + 0.5 * abs(w - wish[1]) / limits.max_w - 0.2 * min(gap, 2.0)
+            if cost < best_cost:
+                best, best_cost = (float(v), float(w)), cost
+    if best_cost < math.inf:
+        return best
+    if points.shape[0]:
+        # Nothing safe to drive: turn towards the side with more room.
+        left = np.sum(points[:, 1] > 0)
+        return 0.0, (-1.0 if left > points.shape[0] / 2 else 1.0) * limits.max_w * 0.5
+    return 0.0, 0.0
+
+
+@dataclass
+class FollowResult:
+    """What the follower wants now: a command, and whether it arrived or needs a replan."""
+
+    v: float
+    w: float
+    arrived: bool = False
+    replan: bool = False
+
+
+@dataclass
+class PathFollower:
+    """Follows one path; tracks progress in simulated time to detect deadlock."""
+
+    path: list[tuple[float, float]]
+    limits: MotionLimits = field(default_factory=MotionLimits)
+    index: int = 0
+    _progress_pos: tuple[float, float] | None = None
+    _progress_t: float = 0.0
+    _backoff_until: float | None = None
+
+    def step(self, pose: Pose, velocity: tuple[float, float], scan: RangeScan, t: float, dt: float) -> FollowResult:
+        goal = self.path[-1]
+        remaining = math.dist((pose.x, pose.y), goal)
+        if remaining <= self.limits.goal_tolerance:
+            return FollowResult(0.0, 0.0, arrived=True)
+        if self._backoff_until is not None:
+            if t < self._backoff_until:
+                return FollowResult(-0.1, 0.0)
+            self._backoff_until, self._progress_pos = None, None
+            return FollowResult(0.0, 0.0, replan=True)
+        self._track_progress(pose, t)
+        if t - self._progress_t > self.limits.stuck_after_s:
+            self._backoff_until = t + self.limits.backoff_s
+            return FollowResult(-0.1, 0.0)
+        self.index, cx, cy = carrot(self.path, self.index, pose.x, pose.y, self.limits.lookahead)
+        wish = pure_pursuit(pose, (cx, cy), self.limits)
+        v, w = avoid(wish, velocity, scan_points(scan), self.limits, dt)
+        return FollowResult(v, w)
+
+    def _track_progress(self, pose: Pose, t: float) -> None:
+        # Progress means moving somewhere, not nearing the goal: a detour may lead away from it.
+        if self._progress_pos is None or math.dist(self._progress_pos, (pose.x, pose.y)) > 0.15:
+            self._progress_pos, self._progress_t = (pose.x, pose.y), t
