@@ -12,6 +12,7 @@ import typer
 
 from protocol import options
 from protocol.cli import app as protocol_app
+from robot_agent.bt.cli import app as bt_app
 
 app = typer.Typer(
     name="btfleet",
@@ -20,6 +21,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 app.add_typer(protocol_app, name="protocol")
+app.add_typer(bt_app, name="bt")
 
 
 @app.command("router")

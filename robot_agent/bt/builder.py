@@ -113,7 +113,10 @@ def build(
         from .errors import Problem
 
         raise TreeFileError(
-            [Problem(s.file, s.line, f"no implementation registered for {reg.get(s.id).kind} {s.id!r}") for s in missing]
+            [
+                Problem(s.file, s.line, f"no implementation registered for {reg.get(s.id).kind} {s.id!r}")
+                for s in missing
+            ]
         )
     return Tree(root, clock=clock, interval=interval, blackboard=root_bb, name=main)
 
@@ -123,9 +126,7 @@ class _Unimplemented(Action):
         super().__init__(spec.name or spec.id)
 
 
-def load_tree(
-    source: str | os.PathLike, registry: Registry | None = None, **options
-) -> Tree:
+def load_tree(source: str | os.PathLike, registry: Registry | None = None, **options) -> Tree:
     """Load a BehaviorTree.CPP v4 file (a path, or XML text starting with ``<``) and build its main tree."""
     if isinstance(source, str) and source.lstrip().startswith("<"):
         doc = loads(source, strict=False)

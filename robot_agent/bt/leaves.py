@@ -68,7 +68,9 @@ def _condition_result(node: Leaf, value) -> int:
     if value == 2 or value == 3:
         return int(value)
     shown = NAMES[value] if type(value) is int and 0 <= value < 4 else repr(value)
-    raise TickError(f"Condition {node.name!r} ({node.type_id}) returned {shown}; a Condition returns SUCCESS or FAILURE")
+    raise TickError(
+        f"Condition {node.name!r} ({node.type_id}) returned {shown}; a Condition returns SUCCESS or FAILURE"
+    )
 
 
 class Condition(Leaf):

@@ -42,7 +42,7 @@ _FROM_CPP = {
 
 def type_from_cpp(name: str | None) -> Any:
     """The Python type for a ``type=`` attribute of ``<TreeNodesModel>``; unknown C++ types stay strings."""
-    return _FROM_CPP.get((name or "").strip(), None)
+    return _FROM_CPP.get((name or "").strip())
 
 
 @dataclass(frozen=True)

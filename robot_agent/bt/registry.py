@@ -172,5 +172,3 @@ class Registry:
         other = Registry(builtins=False)
         other._models = dict(self._models)
         return other
-
-

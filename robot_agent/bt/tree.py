@@ -87,7 +87,9 @@ class Tree:
         """Tick the root's child once; returns its status."""
         s = self._tick()
         if s != 2 and s != 3 and (s != 1 or s is True):
-            raise TickError(f"the root {self.root.name!r} returned {s!r}; a node must return RUNNING, SUCCESS or FAILURE")
+            raise TickError(
+                f"the root {self.root.name!r} returned {s!r}; a node must return RUNNING, SUCCESS or FAILURE"
+            )
         self.tick_count += 1
         self.status = s
         if self._observers:

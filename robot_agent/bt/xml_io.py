@@ -185,10 +185,20 @@ def _read_root(doc: Document, root: Elem, file: str, base: Path, stack: list[Pat
                 unnamed += 1
             if tree_id in doc.trees:
                 other = doc.trees[tree_id]
-                problems.append(Problem(file, elem.line, f"BehaviorTree {tree_id!r} is defined twice (also {other.file}:{other.line})"))
+                problems.append(
+                    Problem(
+                        file, elem.line, f"BehaviorTree {tree_id!r} is defined twice (also {other.file}:{other.line})"
+                    )
+                )
                 continue
             if len(elem.children) != 1:
-                problems.append(Problem(file, elem.line, f"<BehaviorTree ID={tree_id!r}> must have exactly 1 child, it has {len(elem.children)}"))
+                problems.append(
+                    Problem(
+                        file,
+                        elem.line,
+                        f"<BehaviorTree ID={tree_id!r}> must have exactly 1 child, it has {len(elem.children)}",
+                    )
+                )
             root_spec = _read_node(doc, elem.children[0], file) if elem.children else None
             doc.trees[tree_id] = TreeDef(tree_id, root_spec, file, elem.line)
         else:
@@ -316,7 +326,7 @@ def _check_node(spec: NodeSpec, doc: Document, reg: Registry, twins: dict[str, N
         return out
     if spec.explicit and spec.explicit != model.kind:
         bad(f"{spec.id!r} is a {model.kind}, not a {spec.explicit}")
-    low, high = model.arity
+    low, _ = model.arity
     n = len(spec.children)
     if model.kind == DECORATOR and n != 1:
         bad(f"decorator {spec.id!r} must have exactly one child, it has {n}")
@@ -376,7 +386,7 @@ def _check_cycles(doc: Document) -> list[Problem]:
 def dumps(doc: Document, registry: Registry | None = None) -> str:
     """The document as BehaviorTree.CPP v4 XML."""
     main = doc.main_tree
-    head = f"<root BTCPP_format=\"4\" main_tree_to_execute={quoteattr(main)}>" if main else '<root BTCPP_format="4">'
+    head = f'<root BTCPP_format="4" main_tree_to_execute={quoteattr(main)}>' if main else '<root BTCPP_format="4">'
     lines = ['<?xml version="1.0" encoding="UTF-8"?>', head]
     for tree in doc.trees.values():
         lines.append(f"  <BehaviorTree ID={quoteattr(tree.id)}>")

@@ -11,7 +11,9 @@ def bad_status(parent, index: int, value) -> TickError:
     """The error for a child that returned something other than RUNNING, SUCCESS or FAILURE."""
     child = parent.children[index]
     shown = NAMES[value] if type(value) is int and 0 <= value < 4 else repr(value)
-    return TickError(f"{child.name!r} ({child.type_id}) returned {shown}; a node must return RUNNING, SUCCESS or FAILURE")
+    return TickError(
+        f"{child.name!r} ({child.type_id}) returned {shown}; a node must return RUNNING, SUCCESS or FAILURE"
+    )
 
 
 class Chain(Control):

@@ -23,7 +23,7 @@ class Fallback(Chain):
     def tick(self) -> int:
         start = self._idx
         ticks = self._ticks if start == 0 else self._ticks[start:]
-        for k, t in enumerate(ticks, start):
+        for k, t in enumerate(ticks, start):  # noqa: B007 (k names the child that stopped the loop)
             s = t()
             if s != 3:
                 break
@@ -61,7 +61,7 @@ class ReactiveFallback(Chain):
         self._run = -1
 
     def tick(self) -> int:
-        for k, t in enumerate(self._ticks):
+        for k, t in enumerate(self._ticks):  # noqa: B007 (k names the child that stopped the loop)
             s = t()
             if s != 3:
                 break

@@ -35,7 +35,9 @@ class Parallel(Control):
         self._need_s = n + succ + 1 if succ < 0 else succ
         self._need_f = n + fail + 1 if fail < 0 else fail
         if not (0 <= self._need_s <= n) or not (0 <= self._need_f <= n):
-            raise BTError(f"Parallel {self.name!r}: success_count {succ} / failure_count {fail} do not fit {n} children")
+            raise BTError(
+                f"Parallel {self.name!r}: success_count {succ} / failure_count {fail} do not fit {n} children"
+            )
         self._done = [False] * n
         self._stat = [-1] * n
         self._succ = 0

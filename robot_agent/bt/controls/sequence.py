@@ -25,7 +25,7 @@ class Sequence(Chain):
     def tick(self) -> int:
         start = self._idx
         ticks = self._ticks if start == 0 else self._ticks[start:]
-        for k, t in enumerate(ticks, start):
+        for k, t in enumerate(ticks, start):  # noqa: B007 (k names the child that stopped the loop)
             s = t()
             if s != 2:
                 break
@@ -60,7 +60,7 @@ class SequenceWithMemory(Sequence):
     def tick(self) -> int:
         start = self._idx
         ticks = self._ticks if start == 0 else self._ticks[start:]
-        for k, t in enumerate(ticks, start):
+        for k, t in enumerate(ticks, start):  # noqa: B007 (k names the child that stopped the loop)
             s = t()
             if s != 2:
                 break
@@ -99,7 +99,7 @@ class ReactiveSequence(Chain):
         self._run = -1  # the child left RUNNING, if any
 
     def tick(self) -> int:
-        for k, t in enumerate(self._ticks):
+        for k, t in enumerate(self._ticks):  # noqa: B007 (k names the child that stopped the loop)
             s = t()
             if s != 2:
                 break

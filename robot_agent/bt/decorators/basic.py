@@ -14,7 +14,9 @@ from ..status import FAILURE, NAMES, RUNNING, SUCCESS
 def bad_child_status(node, value) -> TickError:
     shown = NAMES[value] if type(value) is int and 0 <= value < 4 else repr(value)
     child = node.children[0]
-    return TickError(f"{child.name!r} ({child.type_id}) returned {shown}; a node must return RUNNING, SUCCESS or FAILURE")
+    return TickError(
+        f"{child.name!r} ({child.type_id}) returned {shown}; a node must return RUNNING, SUCCESS or FAILURE"
+    )
 
 
 class Inverter(Decorator):
