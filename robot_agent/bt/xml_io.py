@@ -278,7 +278,15 @@ def models_for(doc: Document, registry: Registry | None) -> Registry:
     """The registry's models, plus what the document declares in ``<TreeNodesModel>``."""
     reg = (registry or Registry()).copy()
     for model in doc.models.values():
-        if model.kind != SUBTREE:
+        if model.kind == SUBTREE:
+            continue
+        known = reg.get(model.id)
+        if known is not None and not known.builtin and not known.ports and model.ports:
+            # an implementation registered without ports takes the file's declaration of them
+            reg._models[model.id] = NodeModel(
+                model.id, known.kind, model.ports, known.factory, False, known.description
+            )
+        else:
             reg.declare(model)
     return reg
 
