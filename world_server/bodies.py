@@ -106,15 +106,15 @@ class Drive:
         ):
             setattr(self, name, np.append(getattr(self, name), value))
 
-    def check(self, index: int, v: float, w: float) -> str:
-        """Why the command (v, w) is out of robot ``index``'s limits, or "" when it is fine."""
+    def check(self, index: int, v: float, w: float) -> tuple[str, str]:
+        """(kind, text) of why (v, w) is out of robot ``index``'s limits, or ("", "") when it is fine."""
         if not (math.isfinite(v) and math.isfinite(w)):
-            return f"non-finite command v={v} w={w}"
+            return "non_finite", f"non-finite command v={v} w={w}"
         if abs(v) > self.max_v[index] + 1e-9:
-            return f"|v| = {abs(v):g} m/s exceeds max_v {self.max_v[index]:g}"
+            return "over_limits", f"|v| = {abs(v):g} m/s exceeds max_v {self.max_v[index]:g}"
         if abs(w) > self.max_w[index] + 1e-9:
-            return f"|w| = {abs(w):g} rad/s exceeds max_w {self.max_w[index]:g}"
-        return ""
+            return "over_limits", f"|w| = {abs(w):g} rad/s exceeds max_w {self.max_w[index]:g}"
+        return "", ""
 
     def command(self, index: int, v: float, w: float, t: float) -> None:
         self.target_v[index], self.target_w[index], self.last_cmd_t[index] = v, w, t

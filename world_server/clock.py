@@ -6,8 +6,8 @@ Free-running: step ``k`` is due at wall time ``start + k * dt / speed``. If the 
 Lockstep: the world publishes ``Clock(step=k)`` after step ``k``'s RobotStates, then waits. Each
 participant reads what is stamped with step ``k`` or earlier, publishes its outputs (commands stamped
 ``k``), then ``StepDone(step=k)``. The world advances to ``k + 1`` once every participant has reported
-``StepDone`` with ``step >= k`` (and at least ``expect`` participants have joined, so every run starts
-with the same set). Commands that arrived before the advance act in the step ``k -> k + 1``.
+``StepDone`` with ``step >= k`` and at least ``max(expect, 1)`` participants have joined: a world
+with nobody to wait for holds its clock, and ``expect`` makes every run start with the same set. Commands that arrived before the advance act in the step ``k -> k + 1``.
 
 Who is a participant (the world must know whom to wait for):
 
@@ -90,7 +90,7 @@ class Lockstep:
         return [m for m in self.members.values() if m.since <= step and m.done < step]
 
     def ready(self, step: int) -> bool:
-        return len(self.members) >= self.expect and not self.waiting_for(step)
+        return len(self.members) >= max(self.expect, 1) and not self.waiting_for(step)
 
     def evict_silent(self, step: int, now: float) -> list[Participant]:
         """Drop participants the world has waited on for more than ``timeout`` wall seconds."""

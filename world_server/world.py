@@ -214,15 +214,15 @@ class World:
                 return (x, y, float(self.rng.uniform(-math.pi, math.pi)))
         return None
 
-    def command(self, robot_id: str, v: float, w: float) -> str:
-        """Set a robot's target velocity; returns why it was refused, or "" when accepted."""
+    def command(self, robot_id: str, v: float, w: float) -> tuple[str, str]:
+        """Set a robot's target velocity; returns (kind, text) of why it was refused, ("", "") when accepted."""
         robot = self.by_id.get(robot_id)
         if robot is None:
-            return f"unknown robot {robot_id!r}"
-        reason = self.drive.check(robot.index, v, w)
-        if not reason:
+            return "unknown_robot", f"unknown robot {robot_id!r}"
+        kind, text = self.drive.check(robot.index, v, w)
+        if not kind:
             self.drive.command(robot.index, v, w, self.t)
-        return reason
+        return kind, text
 
     # Stepping ----------------------------------------------------------------------------------------------------
     def _reindex(self) -> None:

@@ -103,6 +103,8 @@ class WorldSnapshot(Message, kw_only=True):
     step: Count
     robots: list[RobotBrief] = []
     obstacles: list[ObstacleBrief] = []
+    #: The map's stations and their dock points (static; repeated so a monitor needs no MAP query).
+    stations: list[StationSite] = []
 
 
 class WorldEventKind(enum.StrEnum):

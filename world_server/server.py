@@ -1,0 +1,357 @@
+"""The world process's main loop: one Inbox, the MAP and REGISTER queryables, commands in, states out.
+
+Zenoh callbacks only enqueue. The loop drains the inbox, handles registrations, commands, StepDone and
+liveliness changes, advances the world when the clock says so, then publishes per step: every robot's
+``RobotState`` (at the state period), ``WorldEvent``s, a ``WorldSnapshot`` (at its period) and last the
+``Clock``. At shutdown it publishes ``WorldMetrics`` and prints them as one JSON line.
+
+A malformed or out-of-range command (undecodable, NaN, over the robot's limits, an unknown robot, a
+robot commanding another) is dropped, logged with its reason, counted, and announced as a REJECTED
+event; the world keeps running.
+"""
+
+from __future__ import annotations
+
+import collections
+import json
+import logging
+import math
+import signal
+import threading
+import time
+from dataclasses import dataclass
+
+from protocol import keys
+from protocol.codec import to_jsonable
+from protocol.messages import (
+    Clock,
+    ClockMode,
+    Collisions,
+    ErrorReply,
+    ObstacleBrief,
+    Pose,
+    RegistrationReply,
+    RobotBrief,
+    RobotRegistration,
+    RobotState,
+    Twist,
+    WorldEvent,
+    WorldEventKind,
+    WorldMetrics,
+    WorldSnapshot,
+)
+from protocol.transport import Envelope, LivelinessChange, Node, TransportSettings
+
+from .bodies import RobotSpec
+from .clock import FreeClock, Lockstep
+from .grid import to_occupancy_grid
+from .world import World
+
+log = logging.getLogger("btfleet.world")
+#: Wall seconds between repeats of a pending lockstep Clock (for late or lossy listeners).
+CLOCK_REPEAT_S = 0.5
+#: Log the first this-many rejections of each reason, then every hundredth.
+LOG_FIRST = 10
+
+
+@dataclass
+class ServerOptions:
+    lockstep: bool = False
+    speed: float = 1.0
+    expect: int = 0
+    max_steps: int = 0
+    duration: float = 0.0
+
+
+class WorldServer:
+    """One world process: ``WorldServer(world, settings, fleet, options).run(stop)``."""
+
+    def __init__(self, world: World, settings: TransportSettings, fleet: str, options: ServerOptions) -> None:
+        self.world, self.options = world, options
+        self.node = Node(settings, fleet, "world", keys.WORLD_ID)
+        self.lockstep = Lockstep(options.expect, world.params.world.lockstep_timeout) if options.lockstep else None
+        self.rejected: collections.Counter[str] = collections.Counter()
+        self._decode_seen: dict[str, int] = {}
+        self.commands: collections.Counter[str] = collections.Counter()
+        self.cpu_ns = 0
+        self._next_state_t = 0.0
+        self._next_snapshot_t = 0.0
+        self._last_clock_wall = 0.0
+        self._maps = {True: to_occupancy_grid(world.map, True), False: to_occupancy_grid(world.map, False)}
+        self._declared: list = []
+
+    # Zenoh set-up ------------------------------------------------------------------------------------------------
+    def open(self) -> None:
+        node, k = self.node, self.node.keys
+        node.serve(keys.MAP)
+        node.serve(keys.REGISTER)
+        inbox = node.inbox
+
+        def commands_and_done(sample) -> None:
+            # One subscriber for a robot's cmd_vel and step_done keeps their order (lockstep relies on it).
+            if str(sample.key_expr).endswith(("/cmd_vel", "/step_done")):
+                inbox.on_sample(sample)
+
+        robot_topics = f"{k.namespace}/robot/*/*"
+        self._declared.append(node.session.declare_subscriber(robot_topics, commands_and_done))
+        node.subscribe(k.any_speaker(keys.STEP_DONE, role="station"))
+        node.watch_liveliness("robot")
+        node.watch_liveliness("station")
+        node.declare_alive()
+
+    def close(self) -> None:
+        for item in self._declared:
+            try:
+                item.undeclare()
+            except Exception:
+                pass
+        self.node.close()
+
+    # Main loop ---------------------------------------------------------------------------------------------------
+    def run(self, stop: threading.Event) -> WorldMetrics:
+        opts, world = self.options, self.world
+        free = None if self.lockstep else FreeClock(world.dt, opts.speed, time.monotonic())
+        self._publish_step_outputs([])
+        print(
+            f"world ready fleet={self.node.keys.fleet} map={world.map.name} "
+            f"mode={'lockstep' if self.lockstep else 'free'} dt={world.dt:g} obstacles={len(world.crowd)}",
+            flush=True,
+        )
+        while not stop.is_set() and not self._finished():
+            if free is not None:
+                wait = free.wait(world.steps + 1, time.monotonic())
+                if wait > 0:
+                    self.node.inbox.wait(min(wait, 0.2))
+                    self._handle(self.node.inbox.drain())
+                    continue
+                self._handle(self.node.inbox.drain())
+            else:
+                self._handle(self.node.inbox.drain())
+                if not self._lockstep_ready():
+                    self.node.inbox.wait(0.05)
+                    continue
+            self._advance()
+        metrics = self.metrics()
+        self.node.publish(keys.WORLD_METRICS, metrics)
+        print("world metrics " + json.dumps(to_jsonable(metrics), separators=(",", ":")), flush=True)
+        return metrics
+
+    def _finished(self) -> bool:
+        opts = self.options
+        if opts.max_steps and self.world.steps >= opts.max_steps:
+            return True
+        return bool(opts.duration and self.world.t >= opts.duration - 1e-9)
+
+    def _lockstep_ready(self) -> bool:
+        step, now = self.world.steps, time.monotonic()
+        if self.lockstep.ready(step):
+            return True
+        for m in self.lockstep.evict_silent(step, now):
+            log.warning("lockstep: evicted %s %s, silent for %.1f s at step %d", m.role, m.id, now - m.heard, step)
+        if now - self._last_clock_wall > CLOCK_REPEAT_S:
+            self._publish_clock()
+        return False
+
+    def _advance(self) -> None:
+        t0 = time.thread_time_ns()
+        events = self.world.step()
+        self.cpu_ns += time.thread_time_ns() - t0
+        self._publish_step_outputs(events)
+
+    # Publishing --------------------------------------------------------------------------------------------------
+    def _publish_step_outputs(self, events) -> None:
+        world, p = self.world, self.world.params.world
+        t = world.t
+        for event in events:
+            self._event(WorldEventKind(event.kind), event.robot, event.other, event.detail)
+        if t >= self._next_state_t - 1e-9:
+            for robot in world.robots:
+                self.node.publish(keys.ROBOT_STATE, self.robot_state(robot.index), subject=robot.spec.id)
+            self._next_state_t = t + p.state_period
+        if t >= self._next_snapshot_t - 1e-9:
+            self.node.publish(keys.SNAPSHOT, self.snapshot())
+            self._next_snapshot_t = t + p.snapshot_period
+        self._publish_clock()
+
+    def _publish_clock(self) -> None:
+        world = self.world
+        mode = ClockMode.LOCKSTEP if self.lockstep else ClockMode.FREE
+        speed = 1.0 if self.lockstep else self.options.speed
+        self.node.publish(keys.CLOCK, Clock(t=world.t, step=world.steps, dt=world.dt, mode=mode, speed=speed))
+        self._last_clock_wall = time.monotonic()
+
+    def robot_state(self, i: int) -> RobotState:
+        world = self.world
+        robot = world.robots[i]
+        x, y, th = world.pose[i]
+        v, w = world.vel[i]
+        return RobotState(
+            robot=robot.spec.id,
+            pose=Pose(x=float(x), y=float(y), theta=math.remainder(float(th), math.tau)),
+            velocity=Twist(v=float(v), w=float(w)),
+            battery_pct=float(world.battery.pct[i]),
+            docked=bool(world.docked[i]),
+            dock_station=robot.dock[0] if robot.dock else None,
+            odometer_m=float(world.odometer[i]),
+            collisions=Collisions(**robot.collisions),
+            scan=world.scan(i),
+            immobile=bool(world.immobile[i]),
+            stamp=world.t,
+            step=world.steps,
+        )
+
+    def snapshot(self) -> WorldSnapshot:
+        world = self.world
+        robots = [
+            RobotBrief(
+                id=r.spec.id,
+                x=float(world.pose[r.index, 0]),
+                y=float(world.pose[r.index, 1]),
+                theta=math.remainder(float(world.pose[r.index, 2]), math.tau),
+                battery_pct=float(world.battery.pct[r.index]),
+                docked=bool(world.docked[r.index]),
+            )
+            for r in world.robots
+        ]
+        crowd = world.crowd
+        obstacles = [
+            ObstacleBrief(id=oid, x=float(xy[0]), y=float(xy[1]), radius=float(crowd.radius[i]))
+            for i, (oid, xy) in enumerate(zip(crowd.ids, world.obstacle_xy, strict=True))
+        ]
+        return WorldSnapshot(
+            t=world.t, step=world.steps, robots=robots, obstacles=obstacles, stations=self._maps[False].stations
+        )
+
+    def _event(self, kind: WorldEventKind, robot: str | None, other: str = "", detail: str = "") -> None:
+        self.node.publish(
+            keys.WORLD_EVENT, WorldEvent(t=self.world.t, kind=kind, robot=robot, other=other, detail=detail)
+        )
+
+    def metrics(self) -> WorldMetrics:
+        world = self.world
+        robots = {}
+        for r in world.robots:
+            i = r.index
+            robots[r.spec.id] = {
+                "odometer_m": float(world.odometer[i]),
+                "battery_pct": float(world.battery.pct[i]),
+                "energy_drawn_wh": float(world.battery.drawn_j[i] / 3600.0),
+                "energy_charged_wh": float(world.battery.charged_j[i] / 3600.0),
+                "collisions_wall": float(r.collisions["wall"]),
+                "collisions_robot": float(r.collisions["robot"]),
+                "collisions_obstacle": float(r.collisions["obstacle"]),
+                "commands": float(self.commands[r.spec.id]),
+            }
+        steps = world.steps
+        return WorldMetrics(
+            t=world.t,
+            steps=steps,
+            robots=robots,
+            rejected_commands=self.rejected_total,
+            step_cpu_ms_mean=self.cpu_ns / 1e6 / steps if steps else 0.0,
+        )
+
+    @property
+    def rejected_total(self) -> int:
+        return sum(self.rejected.values())
+
+    # Handling ----------------------------------------------------------------------------------------------------
+    def _handle(self, items) -> None:
+        for item in items:
+            if isinstance(item, LivelinessChange):
+                self._liveliness(item)
+            elif item.query is not None:
+                self._query(item)
+            elif item.parts.topic is keys.CMD_VEL:
+                self._command(item)
+            elif item.parts.topic is keys.STEP_DONE:
+                self._step_done(item)
+        self._count_decode_failures()
+
+    def _count_decode_failures(self) -> None:
+        for where, count in list(self.node.inbox.rejected.items()):
+            for _ in range(count - self._decode_seen.get(where, 0)):
+                self._reject(None, "undecodable", f"undecodable message ({where}): malformed, NaN/inf or out of range")
+            self._decode_seen[where] = count
+
+    def _reject(self, robot: str | None, kind: str, reason: str) -> None:
+        self.rejected[kind] += 1
+        n = self.rejected[kind]
+        if n <= LOG_FIRST or n % 100 == 0:
+            log.warning("rejected command%s: %s (%d %s so far)", f" for {robot}" if robot else "", reason, n, kind)
+        self._event(WorldEventKind.REJECTED, robot, detail=reason)
+
+    def _command(self, env: Envelope) -> None:
+        msg, speaker = env.msg, env.parts.speaker
+        if msg.robot != speaker:
+            self._reject(speaker, "impersonation", f"speaker {speaker!r} may not command robot {msg.robot!r}")
+            return
+        kind, reason = self.world.command(msg.robot, msg.v, msg.w)
+        if kind:
+            self._reject(msg.robot, kind, reason)
+            return
+        self.commands[msg.robot] += 1
+        self.world.by_id[msg.robot].last_seq = msg.seq
+
+    def _step_done(self, env: Envelope) -> None:
+        if self.lockstep is None:
+            return
+        role, speaker = env.parts.role, env.parts.speaker
+        if self.lockstep.done(role, speaker, env.msg.step, time.monotonic()):
+            log.info("lockstep: %s %s joined by StepDone at step %d", role, speaker, self.world.steps)
+
+    def _liveliness(self, change: LivelinessChange) -> None:
+        if self.lockstep is None:
+            return
+        if not change.alive and self.lockstep.leave(change.role, change.id):
+            log.info("lockstep: %s %s left (liveliness token gone)", change.role, change.id)
+        elif change.alive and change.role == "station" and self.lockstep.join("station", change.id, *self._now()):
+            log.info("lockstep: station %s joined at step %d", change.id, self.world.steps)
+            self._publish_clock()
+
+    def _now(self) -> tuple[int, float]:
+        return self.world.steps, time.monotonic()
+
+    def _query(self, env: Envelope) -> None:
+        topic = env.parts.topic
+        if topic is keys.MAP:
+            self.node.reply(env, self._maps[bool(env.msg.include_grid)])
+        elif topic is keys.REGISTER:
+            self.node.reply(env, self._register(env.msg))
+        else:
+            self.node.reply(env, ErrorReply(error=f"the world does not answer {topic.name!r}"))
+
+    def _register(self, msg: RobotRegistration) -> RegistrationReply:
+        world = self.world
+        robot = world.by_id.get(msg.robot)
+        if robot is None:
+            spec = RobotSpec(msg.robot, msg.radius_m, msg.mass_kg, msg.max_v, msg.max_w, msg.max_acc)
+            pose = None if msg.spawn is None else (msg.spawn.x, msg.spawn.y, msg.spawn.theta)
+            try:
+                robot = world.add_robot(
+                    spec, pose, msg.battery_capacity_wh, msg.battery_health, msg.initial_battery_pct
+                )
+            except ValueError as exc:
+                log.warning("registration of %s refused: %s", msg.robot, exc)
+                return RegistrationReply(robot=msg.robot, accepted=False, error=str(exc), field="spawn")
+            log.info("registered %s at (%.2f, %.2f)", msg.robot, *world.pose[robot.index, :2])
+            self._event(WorldEventKind.REGISTERED, msg.robot, detail=f"radius {msg.radius_m:g} m, max_v {msg.max_v:g}")
+        if self.lockstep is not None and self.lockstep.join("robot", msg.robot, *self._now()):
+            self.node.publish(keys.ROBOT_STATE, self.robot_state(robot.index), subject=msg.robot)
+            self._publish_clock()
+        x, y, th = world.pose[robot.index]
+        return RegistrationReply(robot=msg.robot, accepted=True, spawn=Pose(x=float(x), y=float(y), theta=float(th)))
+
+
+def serve(world: World, settings: TransportSettings, fleet: str, options: ServerOptions) -> WorldMetrics:
+    """Run a world server until SIGINT/SIGTERM or its step/duration limit; return its metrics."""
+    stop = threading.Event()
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, lambda *_: stop.set())
+    server = WorldServer(world, settings, fleet, options)
+    server.open()
+    try:
+        return server.run(stop)
+    finally:
+        server.close()
