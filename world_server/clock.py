@@ -7,7 +7,8 @@ Lockstep: the world publishes ``Clock(step=k)`` after step ``k``'s RobotStates, 
 participant reads what is stamped with step ``k`` or earlier, publishes its outputs (commands stamped
 ``k``), then ``StepDone(step=k)``. The world advances to ``k + 1`` once every participant has reported
 ``StepDone`` with ``step >= k`` and at least ``max(expect, 1)`` participants have joined: a world
-with nobody to wait for holds its clock, and ``expect`` makes every run start with the same set. Commands that arrived before the advance act in the step ``k -> k + 1``.
+with nobody to wait for holds its clock, and ``expect`` makes every run start with the same set.
+Commands that arrived before the advance act in the step ``k -> k + 1``.
 
 Who is a participant (the world must know whom to wait for):
 
