@@ -73,11 +73,14 @@ class WorldClient:
 
     def wait(self, predicate, timeout: float = 10.0, what: str = "condition"):
         deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            self.poll(0.01)
+        self.poll()
+        while True:
             value = predicate()
             if value:
                 return value
+            if time.monotonic() > deadline:
+                break
+            self.poll(0.01)
         raise AssertionError(f"{self.id}: timed out after {timeout} s waiting for {what}")
 
     # Asking ------------------------------------------------------------------------------------------------------
