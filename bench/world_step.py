@@ -21,10 +21,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from protocol import encode  # noqa: E402
-from world_server.bodies import RobotSpec  # noqa: E402
-from world_server.maps import load_map  # noqa: E402
-from world_server.world import World  # noqa: E402
+from protocol import encode
+from world_server.bodies import RobotSpec
+from world_server.maps import load_map
+from world_server.world import World
 
 
 class PerBodyWorld(World):

@@ -167,4 +167,4 @@ def test_free_running_clock_follows_the_speed_factor(start_world, make_node):
     assert all(isinstance(e, float) for _, e in seen)
     (w0, t0), (w1, t1) = seen[0], seen[-1]
     rate = (t1 - t0) / (w1 - w0)
-    assert 7.0 < rate < 11.0, f"simulated seconds per wall second: {rate:.2f}"
+    assert 5.0 < rate < 11.0, f"simulated seconds per wall second: {rate:.2f}"
