@@ -84,15 +84,25 @@ class WorldClient:
         raise AssertionError(f"{self.id}: timed out after {timeout} s waiting for {what}")
 
     # Asking ------------------------------------------------------------------------------------------------------
-    def register(self, **fields) -> RegistrationReply:
-        answers = self.node.query(keys.REGISTER, keys.WORLD_ID, RobotRegistration(robot=self.id, **fields), 5.0)
-        assert len(answers) == 1, f"expected one registration answer, got {answers}"
+    def ask(self, topic: keys.Topic, request, timeout: float = 10.0):
+        """Query the world, asking again while no answer comes (its queryable reaches the router a little
+        after the world says it is ready)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            answers = self.node.query(topic, keys.WORLD_ID, request, 2.0)
+            if answers or time.monotonic() > deadline:
+                break
+            time.sleep(0.05)
+        assert len(answers) == 1, f"expected one answer to {topic.name}, got {answers}"
         return answers[0]
 
+    def register(self, **fields) -> RegistrationReply:
+        return self.ask(keys.REGISTER, RobotRegistration(robot=self.id, **fields))
+
     def get_map(self, include_grid: bool = True) -> OccupancyGrid:
-        answers = self.node.query(keys.MAP, keys.WORLD_ID, MapRequest(include_grid=include_grid), 10.0)
-        assert len(answers) == 1 and isinstance(answers[0], OccupancyGrid), answers
-        return answers[0]
+        answer = self.ask(keys.MAP, MapRequest(include_grid=include_grid))
+        assert isinstance(answer, OccupancyGrid), answer
+        return answer
 
     # Driving -----------------------------------------------------------------------------------------------------
     def command(self, v: float, w: float) -> None:
