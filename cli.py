@@ -12,6 +12,7 @@ import typer
 
 from protocol import options
 from protocol.cli import app as protocol_app
+from protocol.launch import cli as launch_cli
 
 app = typer.Typer(
     name="btfleet",
@@ -20,6 +21,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 app.add_typer(protocol_app, name="protocol")
+launch_cli.register(app)  # up, ps, logs, down
 
 
 @app.command("router")
