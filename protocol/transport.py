@@ -42,7 +42,7 @@ def _split(value: str | None) -> list[str]:
 @dataclass
 class TransportSettings:
     """How a process joins Zenoh. ``from_env`` reads ``BTFLEET_MODE``, ``BTFLEET_CONNECT``,
-    ``BTFLEET_LISTEN``, ``BTFLEET_MULTICAST`` and ``BTFLEET_LEASE_MS``."""
+    ``BTFLEET_LISTEN``, ``BTFLEET_MULTICAST``, ``BTFLEET_LEASE_MS`` and ``BTFLEET_ZENOH_CONFIG``."""
 
     mode: str = "client"
     connect: list[str] = field(default_factory=list)
@@ -50,6 +50,9 @@ class TransportSettings:
     multicast: bool = False
     #: Transport lease in ms: how long a hung peer stays "alive". Zenoh's default is 10 s.
     lease_ms: int | None = None
+    #: A Zenoh JSON5 configuration file to start from (TLS certificates, access control); the
+    #: settings above override it. See deploy/zenoh-router.json5 and deploy/zenoh-client.json5.
+    config_file: str | None = None
 
     @classmethod
     def from_env(cls, env: dict[str, str] | None = None, **overrides: Any) -> TransportSettings:
@@ -60,6 +63,7 @@ class TransportSettings:
             listen=_split(env.get("BTFLEET_LISTEN")),
             multicast=env.get("BTFLEET_MULTICAST", "0").lower() in ("1", "true", "yes", "on"),
             lease_ms=int(env["BTFLEET_LEASE_MS"]) if env.get("BTFLEET_LEASE_MS") else None,
+            config_file=env.get("BTFLEET_ZENOH_CONFIG") or None,
         )
         for name, value in overrides.items():
             if value not in (None, [], ()):
@@ -83,12 +87,15 @@ class TransportSettings:
             env["BTFLEET_LISTEN"] = ",".join(self.listen)
         if self.lease_ms:
             env["BTFLEET_LEASE_MS"] = str(self.lease_ms)
+        if self.config_file:
+            env["BTFLEET_ZENOH_CONFIG"] = self.config_file
         return env
 
     def zenoh_config(self) -> zenoh.Config:
         self.validate()
-        connect = self.connect or ([DEFAULT_ROUTER] if self.mode == "client" else [])
-        cfg = zenoh.Config()
+        # A configuration file may name its own endpoints: then there is no default router.
+        connect = self.connect or ([DEFAULT_ROUTER] if self.mode == "client" and not self.config_file else [])
+        cfg = self._base_config()
         cfg.insert_json5("mode", json.dumps(self.mode))
         cfg.insert_json5("scouting/multicast/enabled", json.dumps(self.multicast))
         # Without this a session waits 500 ms for scouting before it opens.
@@ -104,6 +111,14 @@ class TransportSettings:
             cfg.insert_json5("transport/link/tx/lease", str(self.lease_ms))
             cfg.insert_json5("transport/link/tx/keep_alive", "4")
         return cfg
+
+    def _base_config(self) -> zenoh.Config:
+        if not self.config_file:
+            return zenoh.Config()
+        try:
+            return zenoh.Config.from_file(self.config_file)
+        except (zenoh.ZError, OSError, ValueError) as exc:
+            raise TransportError(f"bad Zenoh configuration file {self.config_file}: {exc}") from exc
 
 
 def open_session(settings: TransportSettings) -> zenoh.Session:

@@ -167,8 +167,11 @@ def _argv(command: str | list[str], aliases: Mapping[str, list[str]], cwd: Path,
     return words
 
 
-def _start_order(entries: dict[str, _Process], owners: dict[str, str], source: str) -> list[str]:
-    """Table names in start order: dependencies first, otherwise file order; a cycle is an error."""
+def _stages(entries: dict[str, _Process], owners: dict[str, str], source: str) -> dict[str, int]:
+    """Each table's stage: 0 without ``after``, else one more than the deepest table it waits for.
+
+    Stages stop in reverse order, the processes of one stage together; a cycle is an error.
+    """
     deps: dict[str, set[str]] = {}
     for table, entry in entries.items():
         deps[table] = set()
@@ -182,14 +185,15 @@ def _start_order(entries: dict[str, _Process], owners: dict[str, str], source: s
                 raise FleetFileError(f"{source}: process.{table}.after[{i}]: no process named {ref!r} (known: {known})")
         if table in deps[table]:
             raise FleetFileError(f"{source}: process.{table}.after: a process cannot wait for itself")
-    order: list[str] = []
-    while len(order) < len(entries):
-        ready = [t for t in entries if t not in order and deps[t] <= set(order)]
+    depth: dict[str, int] = {}
+    while len(depth) < len(entries):
+        ready = [t for t in entries if t not in depth and deps[t] <= set(depth)]
         if not ready:
-            stuck = ", ".join(t for t in entries if t not in order)
+            stuck = ", ".join(t for t in entries if t not in depth)
             raise FleetFileError(f"{source}: process.*.after: dependency cycle among {stuck}")
-        order.append(ready[0])
-    return order
+        for t in ready:
+            depth[t] = 1 + max((depth[d] for d in deps[t]), default=-1)
+    return depth
 
 
 def _check_ready(ready: _Ready | None, field: str, source: str) -> Ready | None:
@@ -259,7 +263,7 @@ def parse(
                 raise FleetFileError(f"{source}: process.{table}: duplicate process name {name!r}")
             owners[name] = table
 
-    order = _start_order(entries, owners, source)
+    stages = _stages(entries, owners, source)
     base = Path(run_dir) if run_dir is not None else Path(fleet.run_dir or f"runs/{fleet.name}")
     root = base if base.is_absolute() else cwd / base
     fleet_env = {"BTFLEET_FLEET": fleet.name, "PYTHONUNBUFFERED": "1"}
@@ -268,8 +272,8 @@ def parse(
     fleet_env.update(fleet.env)
 
     specs: list[ProcessSpec] = []
-    for stage, table in enumerate(order):
-        entry = entries[table]
+    for table in sorted(entries, key=lambda t: stages[t]):
+        entry, stage = entries[table], stages[table]
         where = f"process.{table}"
         ready = _check_ready(entry.ready, f"{where}.ready", source)
         after = sorted({n for ref in entry.after for n, t in owners.items() if t == ref or n == ref})
