@@ -130,6 +130,17 @@ def _interpolate(value: Any, env: Mapping[str, str], where: str, source: str) ->
     return _VAR.sub(sub, value)
 
 
+def _check_env(value: Any, where: str, source: str) -> None:
+    """msgspec cannot name a dict key in its errors, so environment tables are checked here."""
+    if isinstance(value, dict):
+        for key, item in value.items():
+            if not isinstance(item, str):
+                kind = type(item).__name__
+                raise FleetFileError(
+                    f'{source}: {where}.{key}: Expected `str`, got `{kind}` (quote it: {key} = "{item}")'
+                )
+
+
 def _fill(text: str, **values: str) -> str:
     for key in _PLACEHOLDERS:
         text = text.replace(key, values.get(key.strip("{}"), key))
@@ -229,6 +240,9 @@ def parse(
     cwd = (cwd or Path.cwd()).resolve()
     aliases = default_aliases() if aliases is None else aliases
     data = _interpolate(data, env, "", source)
+    _check_env(data.get("env"), "env", source)
+    for table, raw in (data.get("process") or {}).items() if isinstance(data.get("process"), dict) else ():
+        _check_env(raw.get("env") if isinstance(raw, dict) else None, f"process.{table}.env", source)
     try:
         fleet = msgspec.convert(data, _Fleet)
     except msgspec.ValidationError as exc:
