@@ -4,7 +4,7 @@
 #
 #   deploy/certs/make-test-certs.sh DIR [CN ...]
 #
-# writes DIR/ca.pem (+ ca-key.pem), DIR/router.pem (+ router-key.pem, CN $ROUTER_CN or router-a,
+# writes DIR/ca.pem (+ ca-key.pem, unless DIR already has both: then they sign the rest), DIR/router.pem (+ router-key.pem, CN $ROUTER_CN or router-a,
 # valid for localhost, 127.0.0.1 and $ROUTER_HOST if set) and DIR/<CN>.pem (+ <CN>-key.pem) for
 # every other CN given, e.g. r1 operator visitor. Private keys are mode 600; never commit them.
 set -euo pipefail
@@ -15,8 +15,11 @@ cd "$dir"
 umask 077
 days=30
 
-openssl req -x509 -newkey rsa:2048 -nodes -days "$days" -subj "/CN=btfleet-test-ca" \
-  -keyout ca-key.pem -out ca.pem 2>/dev/null
+# Reuse the CA already in DIR, so certificates made in several runs trust each other.
+if [[ ! -f ca.pem || ! -f ca-key.pem ]]; then
+  openssl req -x509 -newkey rsa:2048 -nodes -days "$days" -subj "/CN=btfleet-test-ca" \
+    -keyout ca-key.pem -out ca.pem 2>/dev/null
+fi
 
 issue() { # issue FILE-STEM CN
   local stem=$1 cn=$2 san="DNS:localhost,IP:127.0.0.1"
