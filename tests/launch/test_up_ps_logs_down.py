@@ -160,7 +160,35 @@ def test_second_up_on_a_running_run_dir_is_refused(workdir, fleet):
     assert second.returncode == 1 and "already supervised" in second.stderr
     state = ps_json(run_dir, workdir)
     assert by_name(state)["sleeper"]["state"] == "running"
+    by_file = btfleet("ps", "--file", str(path), "--run-dir", str(run_dir), cwd=workdir)
+    assert by_file.returncode == 0 and "sleeper" in by_file.stdout
     down = btfleet("down", "--run-dir", str(run_dir), cwd=workdir)
     assert down.returncode == 0
     again = btfleet("down", "--run-dir", str(run_dir), cwd=workdir)
     assert again.returncode == 0 and "nothing running" in again.stdout
+
+
+def test_failed_start_reports_the_process_and_leaves_nothing_running(workdir, fleet):
+    path = write_fleet(
+        workdir / "fleet.toml",
+        f"""name = "{fleet}"
+stop_grace_s = 1
+[process.early]
+command = "python -m tests.launch.procs.stubborn"
+[process.never]
+command = "python -m tests.launch.procs.stubborn"
+ready = {{ line = "a line it never prints", timeout_s = 1 }}
+[process.later]
+command = "python -m tests.launch.procs.stubborn"
+after = ["never"]
+""",
+    )
+    up = btfleet("up", str(path), cwd=workdir, timeout=60)
+    assert up.returncode == 1
+    assert "never failed to start: not ready after 1 s" in up.stdout
+    assert "last lines of never" in up.stderr and "stubborn ready" in up.stderr
+    state = ps_json(workdir / "runs" / fleet, workdir)
+    procs = by_name(state)
+    assert state["supervisor"]["state"] == "failed" and not state["supervisor"]["alive"]
+    assert procs["later"]["pid"] is None and procs["early"]["state"] == "stopped"
+    assert wait_gone([p["pid"] for p in procs.values() if p["pid"]], 1.0) == []
