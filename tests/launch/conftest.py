@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 
 from protocol.launch import proctab
+from protocol.launch.rundir import RunDir
 from tests.conftest import REPO, btfleet_cmd
 
 #: Environment for test fleets: the helper scripts import this checkout's ``protocol``.
@@ -82,7 +83,8 @@ def workdir(tmp_path: Path):
     """A directory to run ``btfleet up`` in; every fleet started under it is stopped afterwards."""
     yield tmp_path
     for state_file in tmp_path.rglob("state.json"):
-        btfleet("down", "--run-dir", str(state_file.parent), cwd=tmp_path, timeout=60)
+        if RunDir(state_file.parent).supervised():  # a test that failed half-way
+            btfleet("down", "--run-dir", str(state_file.parent), cwd=tmp_path, timeout=60)
         _kill_everything(state_file)
 
 

@@ -151,7 +151,7 @@ def _forker_line(run_dir, workdir) -> str:
 def test_second_up_on_a_running_run_dir_is_refused(workdir, fleet):
     path = write_fleet(
         workdir / "fleet.toml",
-        f'name = "{fleet}"\n[process.sleeper]\ncommand = "python -m tests.launch.procs.stubborn"\n',
+        f'name = "{fleet}"\nstop_grace_s = 1\n[process.sleeper]\ncommand = "python -m tests.launch.procs.stubborn"\n',
     )
     run_dir = workdir / "run"
     first = btfleet("up", str(path), "--run-dir", str(run_dir), cwd=workdir)
