@@ -1,0 +1,249 @@
+"""The robot's planner: inflated static map + dynamic blocks, exact grid search, smoothed waypoints.
+
+``Planner.plan`` answers the three questions the robot asks of a path: where to drive
+(``waypoints``), and the CID inputs ``np`` (number of path segments) and ``d`` (path length, m).
+Static distance fields to the stations are cached, so the bid's third leg (goal to the nearest
+station) is a lookup plus a walk down the field.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from protocol.messages import OccupancyGrid, RangeScan
+
+from .grid import GridMap
+from .inflate import disk_offsets, inflate
+from .search import SearchGrid
+from .smooth import segment_clear, string_pull
+
+Point = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A smoothed path: waypoints from start to goal (world metres) and the CID inputs."""
+
+    waypoints: tuple[Point, ...]
+    #: Length of the optimal 8-connected grid path, m (before smoothing).
+    grid_length: float
+
+    @property
+    def np(self) -> int:
+        """Number of path segments (the CID's ``np``)."""
+        return max(len(self.waypoints) - 1, 0)
+
+    @property
+    def d(self) -> float:
+        """Path length in metres along the waypoints (the CID's ``d``)."""
+        return sum(math.dist(a, b) for a, b in zip(self.waypoints, self.waypoints[1:], strict=False))
+
+
+@dataclass(frozen=True)
+class StationPlan:
+    """The path from a point to the nearest station (by path length)."""
+
+    station: str
+    plan: Plan
+
+
+class Planner:
+    """Plans on one map for one robot size.
+
+    ``resolution`` is the planning resolution (default: the map's, but no finer than 0.1 m, so a
+    3 cm ROS map is planned on a 0.1 m grid; coarsening marks a cell blocked if any part of it is).
+    Cells within ``robot_radius + margin`` of an obstacle are blocked. A start or goal that falls
+    in the inflated band (a robot parked near a wall, a dock) is snapped to the nearest free
+    cell within ``snap_radius`` metres.
+    """
+
+    def __init__(
+        self,
+        grid: GridMap,
+        *,
+        robot_radius: float = 0.25,
+        margin: float = 0.1,
+        resolution: float | None = None,
+        stations: Mapping[str, Point] | None = None,
+        snap_radius: float = 1.0,
+    ) -> None:
+        if robot_radius < 0 or margin < 0:
+            raise ValueError(f"robot_radius and margin must be >= 0, got {robot_radius} and {margin}")
+        res = resolution if resolution is not None else max(grid.resolution, 0.1)
+        self.map = grid.resampled(res)
+        self.resolution = res
+        self.inflation = robot_radius + margin
+        self.static_blocked = inflate(self.map.blocked, self.inflation / res)
+        self.dynamic_blocked = np.zeros_like(self.static_blocked)
+        self.snap_cells = max(math.ceil(snap_radius / res), 0)
+        self.stations: dict[str, Point] = dict(stations or {})
+        self._static = SearchGrid(~self.static_blocked)
+        self._dynamic: SearchGrid | None = None
+        self._fields: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+
+    @classmethod
+    def from_occupancy_grid(cls, msg: OccupancyGrid, **kwargs) -> Planner:
+        """From the world's map message; its stations become the recharge targets."""
+        stations = {s.id: (s.pose.x, s.pose.y) for s in msg.stations}
+        return cls(GridMap.from_occupancy_grid(msg), stations=kwargs.pop("stations", stations), **kwargs)
+
+    # -- planning ---------------------------------------------------------------------------
+
+    def plan(self, start: Point, goal: Point, *, dynamic: bool = True) -> Plan | None:
+        """The smoothed shortest path, or None if the goal cannot be reached.
+
+        ``dynamic=False`` ignores blocks marked from scans: estimates for bids and for
+        continue/return use the static map, driving uses what the robot has seen.
+        """
+        search = self._search(dynamic)
+        s = self._snap(search, start)
+        g = self._snap(search, goal)
+        if s is None or g is None:
+            return None
+        found = search.shortest_path(s, g)
+        if found is None:
+            return None
+        length, cells = found
+        return self._smooth(search, start, goal, cells, length)
+
+    def nearest_station(self, point: Point) -> StationPlan | None:
+        """Path from ``point`` to the station nearest by path length (static map), or None."""
+        search = self._static
+        cell = self._snap(search, point)
+        if cell is None:
+            return None
+        best: tuple[float, str] | None = None
+        idx = search.index(*cell)
+        for sid in self.stations:
+            field = self._field(sid)
+            if field is None:
+                continue
+            d = float(field[0][idx])
+            if d < math.inf and (best is None or d < best[0]):
+                best = (d, sid)
+        if best is None:
+            return None
+        length, sid = best
+        cells = search.path_from_field(self._fields[sid][1], cell)
+        return StationPlan(sid, self._smooth(search, point, self.stations[sid], cells, length))
+
+    def warm(self) -> None:
+        """Compute the station distance fields now (about 0.1 s each) instead of at the first bid."""
+        for sid in self.stations:
+            self._field(sid)
+
+    # -- dynamic obstacles ------------------------------------------------------------------
+
+    def block_points(self, points: Iterable[Point], radius: float | None = None) -> int:
+        """Mark cells within ``radius`` (default: the inflation radius) of each point as blocked.
+
+        Returns how many cells became blocked. Later ``plan(..., dynamic=True)`` calls avoid them.
+        """
+        pts = np.asarray(list(points), dtype=float).reshape(-1, 2)
+        if pts.size == 0:
+            return 0
+        r = self.inflation if radius is None else radius
+        rows = np.floor((pts[:, 1] - self.map.origin_y) / self.resolution).astype(np.int64)
+        cols = np.floor((pts[:, 0] - self.map.origin_x) / self.resolution).astype(np.int64)
+        h, w = self.dynamic_blocked.shape
+        before = int(self.dynamic_blocked.sum())
+        for dr, dc in disk_offsets(r / self.resolution):
+            rr, cc = rows + dr, cols + dc
+            inside = (rr >= 0) & (rr < h) & (cc >= 0) & (cc < w)
+            self.dynamic_blocked[rr[inside], cc[inside]] = True
+        self._dynamic = None
+        return int(self.dynamic_blocked.sum()) - before
+
+    def block_scan(self, pose: tuple[float, float, float], scan: RangeScan, radius: float | None = None) -> int:
+        """Block around every scan hit (rays shorter than ``range_max``), seen from ``pose`` (x, y, theta)."""
+        ranges = np.asarray(scan.ranges, dtype=float)
+        if ranges.size == 0:
+            return 0
+        angles = pose[2] + scan.angle_min + scan.angle_increment * np.arange(ranges.size)
+        hit = ranges < scan.range_max * 0.999
+        xs = pose[0] + ranges[hit] * np.cos(angles[hit])
+        ys = pose[1] + ranges[hit] * np.sin(angles[hit])
+        return self.block_points(zip(xs.tolist(), ys.tolist(), strict=True), radius)
+
+    def clear_dynamic(self) -> None:
+        """Forget every dynamic block."""
+        self.dynamic_blocked[:] = False
+        self._dynamic = None
+
+    def path_clear(self, waypoints: Iterable[Point], *, dynamic: bool = True) -> bool:
+        """Whether every segment of ``waypoints`` is still collision-free (else: replan)."""
+        free = ~self._blocked(dynamic)
+        pts = [self._to_cells(p) for p in waypoints]
+        return all(segment_clear(free, a, b) for a, b in itertools.pairwise(pts))
+
+    def is_free(self, point: Point, *, dynamic: bool = True) -> bool:
+        r, c = self.map.cell_of(*point)
+        return self.map.inside(r, c) and not self._blocked(dynamic)[r, c]
+
+    # -- internals --------------------------------------------------------------------------
+
+    def _blocked(self, dynamic: bool) -> np.ndarray:
+        return self.static_blocked | self.dynamic_blocked if dynamic else self.static_blocked
+
+    def _search(self, dynamic: bool) -> SearchGrid:
+        if not dynamic or not self.dynamic_blocked.any():
+            return self._static
+        if self._dynamic is None:
+            self._dynamic = SearchGrid(~(self.static_blocked | self.dynamic_blocked))
+        return self._dynamic
+
+    def _to_cells(self, p: Point) -> Point:
+        return (p[0] - self.map.origin_x) / self.resolution, (p[1] - self.map.origin_y) / self.resolution
+
+    def _snap(self, search: SearchGrid, p: Point) -> tuple[int, int] | None:
+        """The cell of ``p``, or the nearest free cell within the snap radius; None outside the map."""
+        r, c = self.map.cell_of(*p)
+        if not self.map.inside(r, c):
+            return None
+        if search.is_free(r, c):
+            return r, c
+        k = self.snap_cells
+        h, w = search.shape
+        r0, r1, c0, c1 = max(r - k, 0), min(r + k + 1, h), max(c - k, 0), min(c + k + 1, w)
+        window = search.free.reshape(h + 2, w + 2)[r0 + 1 : r1 + 1, c0 + 1 : c1 + 1]
+        rr, cc = np.nonzero(window)
+        if rr.size == 0:
+            return None
+        d2 = (rr + r0 - r) ** 2 + (cc + c0 - c) ** 2
+        j = int(d2.argmin())
+        if d2[j] > k * k:
+            return None
+        return int(rr[j] + r0), int(cc[j] + c0)
+
+    def _smooth(
+        self, search: SearchGrid, start: Point, goal: Point, cells: list[tuple[int, int]], length: float
+    ) -> Plan:
+        free = search.free.reshape(search.shape[0] + 2, search.shape[1] + 2)[1:-1, 1:-1]
+        pts: list[Point] = [(c + 0.5, r + 0.5) for r, c in cells]
+        s, g = self._to_cells(start), self._to_cells(goal)
+        # The true start and goal replace their cells' centres when they are in sight of the
+        # next point; a snapped start keeps its cell centre as the first waypoint after it.
+        pts[0] = s if segment_clear(free, s, pts[min(1, len(pts) - 1)]) else pts[0]
+        pts[-1] = g if segment_clear(free, pts[max(len(pts) - 2, 0)], g) else pts[-1]
+        pulled = string_pull(free, pts)
+        if pulled[0] != s:
+            pulled.insert(0, s)
+        if pulled[-1] != g:
+            pulled.append(g)
+        inner = [(self.map.origin_x + x * self.resolution, self.map.origin_y + y * self.resolution) for x, y in pulled]
+        # The ends are the caller's own points, exactly (no round trip through cell units).
+        world = (tuple(start), *inner[1:-1], tuple(goal))
+        return Plan(world, length * self.resolution)
+
+    def _field(self, sid: str) -> tuple[np.ndarray, np.ndarray] | None:
+        if sid not in self._fields:
+            cell = self._snap(self._static, self.stations[sid])
+            if cell is None:
+                return None
+            self._fields[sid] = self._static.distance_field(cell)
+        return self._fields[sid]
