@@ -12,6 +12,7 @@ import typer
 
 from protocol import options
 from protocol.cli import app as protocol_app
+from robot_agent.cid.cli import app as cid_app
 
 app = typer.Typer(
     name="btfleet",
@@ -20,6 +21,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 app.add_typer(protocol_app, name="protocol")
+app.add_typer(cid_app, name="cid")
 
 
 @app.command("router")
