@@ -71,6 +71,7 @@ class Planner:
         resolution: float | None = None,
         stations: Mapping[str, Point] | None = None,
         snap_radius: float = 1.0,
+        focus: float = 0.6,
     ) -> None:
         if robot_radius < 0 or margin < 0:
             raise ValueError(f"robot_radius and margin must be >= 0, got {robot_radius} and {margin}")
@@ -81,6 +82,7 @@ class Planner:
         self.static_blocked = inflate(self.map.blocked, self.inflation / res)
         self.dynamic_blocked = np.zeros_like(self.static_blocked)
         self.snap_cells = max(math.ceil(snap_radius / res), 0)
+        self.focus = focus
         self.stations: dict[str, Point] = dict(stations or {})
         self._static = SearchGrid(~self.static_blocked)
         self._dynamic: SearchGrid | None = None
@@ -105,7 +107,7 @@ class Planner:
         g = self._snap(search, goal)
         if s is None or g is None:
             return None
-        found = search.shortest_path(s, g)
+        found = search.shortest_path(s, g, focus=self.focus)
         if found is None:
             return None
         length, cells = found

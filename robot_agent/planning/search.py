@@ -50,6 +50,8 @@ class SearchGrid:
             ok[1:-1, 1:-1, k] = m
         ok = ok.reshape(self.n, 8)
         self.ok2 = np.concatenate([ok, ok])
+        self._rows = np.arange(-1.0, h + 1.0)[:, None]
+        self._cols = np.arange(-1.0, w + 1.0)[None, :]
 
     def index(self, row: int, col: int) -> int:
         return (row + 1) * self.width + col + 1
@@ -63,25 +65,38 @@ class SearchGrid:
         return 0 <= row < h and 0 <= col < w and bool(self.free[self.index(row, col)])
 
     def shortest_path(
-        self, start: tuple[int, int], goal: tuple[int, int]
+        self, start: tuple[int, int], goal: tuple[int, int], *, focus: float = 0.6
     ) -> tuple[float, list[tuple[int, int]]] | None:
-        """Length (in cells) and cells of an optimal path, or None when the goal is unreachable."""
+        """Length (in cells) and cells of an optimal path, or None when the goal is unreachable.
+
+        ``focus`` (lambda in [0, 1)) steers both fronts towards each other, as A* does: costs are
+        reduced by the potential p(v) = lambda * (h(v, goal) - h(start, v)) / 2 (h: octile
+        distance, consistent for these moves), which keeps every reduced step >= (1 - lambda)
+        times its cost, so bands of width 1 - lambda stay exact. 0 is plain Dijkstra; larger
+        values explore a thinner region in more bands.
+        """
+        if not 0.0 <= focus < 1.0:
+            raise ValueError(f"focus must be in [0, 1), got {focus}")
         if not (self.is_free(*start) and self.is_free(*goal)):
             return None
         s, t = self.index(*start), self.index(*goal)
         if s == t:
             return 0.0, [start]
         n = self.n
+        width = 1.0 - focus
+        pot = self._potential(start, goal, focus)
         dist = np.full(2 * n, np.inf)
-        parent = np.full(2 * n, -1, dtype=np.int64)
+        parent = np.empty(2 * n, dtype=np.int64)  # only read along settled paths
         settled = np.zeros(2 * n, dtype=bool)
         tag = np.empty(2 * n, dtype=np.int64)
         dist[s] = 0.0
         dist[n + t] = 0.0
         open_ = np.array([s, n + t], dtype=np.int64)
         best, meet, band = math.inf, -1, 0
-        while open_.size and 2 * band < best:
-            sel = dist[open_] < band + 1
+        # Reduced distances: forward d + p(v) - p(s), backward d - p(v) + p(t); a meeting cell's
+        # two reduced distances sum to its true length minus lambda * h(start, goal).
+        while open_.size and 2 * band * width < best:
+            sel = dist[open_] < (band + 1) * width
             cur = open_[sel]
             open_ = open_[~sel]
             cur = cur[~settled[cur]]
@@ -90,19 +105,20 @@ class SearchGrid:
                 tag[cur] = ar
                 cur = cur[tag[cur] == ar]  # drop duplicates, keep one of each
                 settled[cur] = True
+                # Neighbours of blocked moves stay inside the padded array, so test them all at once.
                 nb = cur[:, None] + self.offsets
-                cost = dist[cur][:, None] + self.costs
-                src = np.broadcast_to(cur[:, None], nb.shape)
-                m = self.ok2[cur]
-                nb, cost, src = nb[m], cost[m], src[m]
-                better = cost < dist[nb]
-                nb, cost, src = nb[better], cost[better], src[better]
+                cost = (dist[cur] - pot[cur])[:, None] + self.costs + pot[nb]
+                keep = self.ok2[cur] & (cost < dist[nb])
+                nb, cost = nb[keep], cost[keep]
                 if nb.size:
+                    src = np.repeat(cur, 8)[keep.ravel()]
                     np.minimum.at(dist, nb, cost)
-                    won = dist[nb] == cost
+                    now = dist[nb]
+                    won = now == cost
                     parent[nb[won]] = src[won]
-                    other = np.where(nb < n, nb + n, nb - n)
-                    total = dist[nb] + dist[other]
+                    other = nb + n
+                    other[other >= 2 * n] -= 2 * n
+                    total = now + dist[other]
                     j = int(total.argmin())
                     if total[j] < best:
                         best, meet = float(total[j]), int(nb[j])
@@ -116,7 +132,23 @@ class SearchGrid:
         forward = _follow(parent, m, s, 0)
         backward = _follow(parent, m + n, n + t, n)
         cells = [self.cell(i) for i in reversed(forward)] + [self.cell(i) for i in backward[1:]]
-        return best, cells
+        return best + focus * _octile(*start, *goal), cells
+
+    def _potential(self, start: tuple[int, int], goal: tuple[int, int], focus: float) -> np.ndarray:
+        """Forward potential over [0, N) and its negation (the backward one) over [N, 2N)."""
+        pot = np.zeros((2, self.shape[0] + 2, self.width))
+        if focus == 0.0:
+            return pot.reshape(-1)
+        half = 0.5 * focus
+        for (r, c), sign in ((goal, half), (start, -half)):
+            dr = np.abs(self._rows - r)
+            dc = np.abs(self._cols - c)
+            # octile = |dr| + |dc| + (sqrt2 - 2) min(|dr|, |dc|)
+            pot[0] += (sign * (SQRT2 - 2.0)) * np.minimum(dr, dc)
+            pot[0] += sign * dr
+            pot[0] += sign * dc
+        np.negative(pot[0], out=pot[1])
+        return pot.reshape(-1)
 
     def distance_field(self, source: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
         """Distances (cells) from ``source`` to every cell, and each cell's parent towards it.
@@ -147,12 +179,10 @@ class SearchGrid:
                 settled[cur] = True
                 nb = cur[:, None] + self.offsets
                 cost = dist[cur][:, None] + self.costs
-                src = np.broadcast_to(cur[:, None], nb.shape)
-                m = ok[cur]
-                nb, cost, src = nb[m], cost[m], src[m]
-                better = cost < dist[nb]
-                nb, cost, src = nb[better], cost[better], src[better]
+                keep = ok[cur] & (cost < dist[nb])
+                nb, cost = nb[keep], cost[keep]
                 if nb.size:
+                    src = np.repeat(cur, 8)[keep.ravel()]
                     np.minimum.at(dist, nb, cost)
                     won = dist[nb] == cost
                     parent[nb[won]] = src[won]
@@ -178,3 +208,8 @@ def _follow(parent: np.ndarray, start: int, root: int, base: int) -> list[int]:
         i = int(parent[i])
         out.append(i - base)
     return out
+
+
+def _octile(r0: float, c0: float, r1: float, c1: float) -> float:
+    dr, dc = abs(r1 - r0), abs(c1 - c0)
+    return max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc)

@@ -54,8 +54,9 @@ def _check_path(free: np.ndarray, cells: list[tuple[int, int]]) -> float:
     return total
 
 
-@pytest.mark.parametrize("seed", range(40))
-def test_shortest_path_matches_brute_force(seed):
+@pytest.mark.parametrize("focus", [0.0, 0.6, 0.95])
+@pytest.mark.parametrize("seed", range(30))
+def test_shortest_path_matches_brute_force(seed, focus):
     rng = np.random.default_rng(seed)
     h, w = rng.integers(5, 25, size=2)
     free = rng.random((h, w)) > rng.uniform(0.1, 0.45)
@@ -67,7 +68,7 @@ def test_shortest_path_matches_brute_force(seed):
     for _ in range(5):
         a, b = (tuple(int(v) for v in cells[i]) for i in rng.integers(len(cells), size=2))
         ref = ref_from.setdefault(a, brute_dijkstra(free, a))
-        got = grid.shortest_path(a, b)
+        got = grid.shortest_path(a, b, focus=focus)
         if b not in ref:
             assert got is None
             continue
@@ -97,6 +98,11 @@ def test_straight_and_diagonal_costs():
     assert grid.shortest_path((0, 0), (9, 9))[0] == pytest.approx(9 * math.sqrt(2))
     assert grid.shortest_path((0, 0), (3, 9))[0] == pytest.approx(6 + 3 * math.sqrt(2))
     assert grid.shortest_path((4, 4), (4, 4)) == (0.0, [(4, 4)])
+
+
+def test_focus_must_be_below_one():
+    with pytest.raises(ValueError, match="focus"):
+        SearchGrid(np.ones((3, 3), dtype=bool)).shortest_path((0, 0), (2, 2), focus=1.0)
 
 
 def test_no_corner_cutting():
