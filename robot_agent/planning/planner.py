@@ -247,5 +247,7 @@ class Planner:
             cell = self._snap(self._static, self.stations[sid])
             if cell is None:
                 return None
-            self._fields[sid] = self._static.distance_field(cell)
+            dist, parent = self._static.distance_field(cell)
+            # float32 is plenty to rank stations; the path itself follows the exact parents.
+            self._fields[sid] = (dist.astype(np.float32), parent)
         return self._fields[sid]

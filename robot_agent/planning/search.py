@@ -48,8 +48,7 @@ class SearchGrid:
             if dr and dc:
                 m = m & p[1 + dr : h + 1 + dr, 1 : w + 1] & p[1 : h + 1, 1 + dc : w + 1 + dc]
             ok[1:-1, 1:-1, k] = m
-        ok = ok.reshape(self.n, 8)
-        self.ok2 = np.concatenate([ok, ok])
+        self.ok = ok.reshape(self.n, 8)
         self._rows = np.arange(-1.0, h + 1.0)[:, None]
         self._cols = np.arange(-1.0, w + 1.0)[None, :]
 
@@ -86,9 +85,9 @@ class SearchGrid:
         width = 1.0 - focus
         pot = self._potential(start, goal, focus)
         dist = np.full(2 * n, np.inf)
-        parent = np.empty(2 * n, dtype=np.int64)  # only read along settled paths
+        parent = np.empty(2 * n, dtype=np.int32)  # only read along settled paths
         settled = np.zeros(2 * n, dtype=bool)
-        tag = np.empty(2 * n, dtype=np.int64)
+        tag = np.empty(2 * n, dtype=np.int32)
         dist[s] = 0.0
         dist[n + t] = 0.0
         open_ = np.array([s, n + t], dtype=np.int64)
@@ -101,14 +100,21 @@ class SearchGrid:
             open_ = open_[~sel]
             cur = cur[~settled[cur]]
             if cur.size:
-                ar = np.arange(cur.size)
+                ar = np.arange(cur.size, dtype=np.int32)
                 tag[cur] = ar
-                cur = cur[tag[cur] == ar]  # drop duplicates, keep one of each
+                cur = cur[tag[cur] == ar]  # a cell may have been queued more than once: keep one
                 settled[cur] = True
+                back = cur >= n
+                cell = cur - n * back  # the same grid cell for both fronts
+                sign = 1.0 - 2.0 * back  # the backward potential is the forward one negated
                 # Neighbours of blocked moves stay inside the padded array, so test them all at once.
                 nb = cur[:, None] + self.offsets
-                cost = (dist[cur] - pot[cur])[:, None] + self.costs + pot[nb]
-                keep = self.ok2[cur] & (cost < dist[nb])
+                cost = (
+                    (dist[cur] - sign * pot[cell])[:, None]
+                    + self.costs
+                    + sign[:, None] * pot[cell[:, None] + self.offsets]
+                )
+                keep = self.ok[cell] & (cost < dist[nb])
                 nb, cost = nb[keep], cost[keep]
                 if nb.size:
                     src = np.repeat(cur, 8)[keep.ravel()]
@@ -135,8 +141,8 @@ class SearchGrid:
         return best + focus * _octile(*start, *goal), cells
 
     def _potential(self, start: tuple[int, int], goal: tuple[int, int], focus: float) -> np.ndarray:
-        """Forward potential over [0, N) and its negation (the backward one) over [N, 2N)."""
-        pot = np.zeros((2, self.shape[0] + 2, self.width))
+        """The forward potential of every cell (the backward one is its negation)."""
+        pot = np.zeros((self.shape[0] + 2, self.width))
         if focus == 0.0:
             return pot.reshape(-1)
         half = 0.5 * focus
@@ -144,10 +150,9 @@ class SearchGrid:
             dr = np.abs(self._rows - r)
             dc = np.abs(self._cols - c)
             # octile = |dr| + |dc| + (sqrt2 - 2) min(|dr|, |dc|)
-            pot[0] += (sign * (SQRT2 - 2.0)) * np.minimum(dr, dc)
-            pot[0] += sign * dr
-            pot[0] += sign * dc
-        np.negative(pot[0], out=pot[1])
+            pot += (sign * (SQRT2 - 2.0)) * np.minimum(dr, dc)
+            pot += sign * dr
+            pot += sign * dc
         return pot.reshape(-1)
 
     def distance_field(self, source: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
@@ -157,15 +162,15 @@ class SearchGrid:
         """
         n = self.n
         dist = np.full(n, np.inf)
-        parent = np.full(n, -1, dtype=np.int64)
+        parent = np.full(n, -1, dtype=np.int32)
         if not self.is_free(*source):
             return dist, parent
         settled = np.zeros(n, dtype=bool)
-        tag = np.empty(n, dtype=np.int64)
+        tag = np.empty(n, dtype=np.int32)
         s = self.index(*source)
         dist[s] = 0.0
         open_ = np.array([s], dtype=np.int64)
-        ok = self.ok2[:n]
+        ok = self.ok
         band = 0
         while open_.size:
             sel = dist[open_] < band + 1
@@ -173,7 +178,7 @@ class SearchGrid:
             open_ = open_[~sel]
             cur = cur[~settled[cur]]
             if cur.size:
-                ar = np.arange(cur.size)
+                ar = np.arange(cur.size, dtype=np.int32)
                 tag[cur] = ar
                 cur = cur[tag[cur] == ar]
                 settled[cur] = True
