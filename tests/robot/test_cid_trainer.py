@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -102,6 +103,7 @@ def test_retraining_on_a_thread_lowers_error_swaps_and_persists(tmp_path):
     while trainer.busy:
         results.append(slot.model.predict(10.0, 1, 50.0, 0.3))
         assert slot.model is old  # nothing changes until the deterministic swap point
+        time.sleep(0.002)  # a control loop ticks; it does not spin on the GIL
     assert not trainer.on_recharge()  # a finished result waits for its swap; no second training
     assert trainer.swap_if_ready(wait=True)
     assert slot.model is not old and slot.generation == 1
