@@ -12,6 +12,7 @@ import typer
 
 from protocol import options
 from protocol.cli import app as protocol_app
+from station import cli as station_cli
 
 app = typer.Typer(
     name="btfleet",
@@ -20,6 +21,9 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 app.add_typer(protocol_app, name="protocol")
+app.command("station")(station_cli.station)
+app.add_typer(station_cli.tasks_app, name="tasks")
+app.add_typer(station_cli.help_app, name="help")
 
 
 @app.command("router")

@@ -23,6 +23,7 @@ import zenoh
 
 from .codec import ProtocolError, decode, encode
 from .keys import KeyGrammarError, KeyParts, Keys, Topic
+from .loss import loss_filter_from_env
 from .messages import Message
 
 log = logging.getLogger("btfleet.transport")
@@ -232,7 +233,8 @@ class Node:
         self._declared: list[Any] = []
         self._publishers: dict[str, Any] = {}
         #: Test-only hook: called with (key, payload); returning False drops the message.
-        self.send_filter: Callable[[str, bytes], bool] | None = None
+        #: ``BTFLEET_TEST_LOSS`` installs a seeded loss filter here (protocol.loss).
+        self.send_filter: Callable[[str, bytes], bool] | None = loss_filter_from_env(f"{role}/{id_}")
 
     def key(self, topic: Topic, subject: str | None = None) -> str:
         role = self.role if self.role in topic.roles else None

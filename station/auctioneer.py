@@ -1,0 +1,547 @@
+"""The station's auctioneer: a deterministic state machine over simulated time (the seed's lost Algorithm 9).
+
+It does no I/O and reads no clock. The server feeds it events in inbox order
+(clock ticks, submissions, bids, acknowledgements, liveliness, what other
+stations and robots say) and takes the effects it produced: records to commit,
+then messages to publish. Same events in, same effects out.
+
+Rules (docs/station.md has the full story):
+
+- Queued tasks are announced priority first, then FIFO; up to ``max_parallel`` rounds run at once.
+- A round collects bids until its deadline, or closes early once every live, free robot answered.
+- The lowest finite BID wins; ties go to the lower robot id. Late bids and bids for another round are ignored.
+- The award is re-sent until acknowledged; a decline or no acknowledgement moves to the next bidder; with
+  none left, the task is queued again. No finite bid: queued again with exponential back-off, never dropped.
+- A robot holds at most one task: the station never awards a robot that it, another station or the robot
+  itself reports as holding a task, nor one it is already awarding; a robot declines a second award.
+- A transfer is a round run by the holding robot; the station follows it from what robots publish and keeps
+  the record. A report for an older round is stale and answered with the authoritative TaskStatus.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import msgspec
+
+from protocol.messages import (
+    AuctionAnnouncement,
+    Award,
+    AwardAck,
+    Bid,
+    BidKind,
+    RobotInfo,
+    SubTask,
+    TaskProgress,
+    TaskState,
+    TaskStatus,
+)
+
+from .records import HELD, TaskEntry, round_id
+
+
+@dataclass(frozen=True)
+class AuctionConfig:
+    """Auction timing in simulated seconds."""
+
+    #: Longest a round collects bids (Open-RMF: a fixed 2 s window; here an upper bound).
+    bid_window_s: float = 2.0
+    #: Re-announce a round this often while some expected robot has not answered (loss).
+    announce_retry_s: float = 0.5
+    #: Re-send an unacknowledged award this often ...
+    award_retry_s: float = 0.5
+    #: ... this many times in all before the next bidder gets it.
+    award_attempts: int = 10
+    #: Back-off after a round without a finite bid: base x 2^(k-1), capped.
+    backoff_base_s: float = 1.0
+    backoff_max_s: float = 30.0
+    #: Rounds that may run at once.
+    max_parallel: int = 8
+    #: Give a task up (failed) after this many rounds; 0 never gives up.
+    max_rounds: int = 0
+    #: How long another station's or a robot's word that a robot holds a task counts without a repeat.
+    busy_ttl_s: float = 10.0
+
+    def backoff(self, no_bid_rounds: int) -> float:
+        return min(self.backoff_base_s * 2 ** max(0, no_bid_rounds - 1), self.backoff_max_s)
+
+
+# Effects -------------------------------------------------------------------------------------------
+@dataclass
+class Changed:
+    """Commit this record and an audit event with ``reason``, then publish ``status``.
+
+    ``status`` is the record as it was at the change; ``entry`` may have moved on since.
+    """
+
+    entry: TaskEntry
+    reason: str
+    status: TaskStatus
+
+
+@dataclass
+class Announce:
+    msg: AuctionAnnouncement
+
+
+@dataclass
+class SendAward:
+    msg: Award
+
+
+@dataclass
+class Publish:
+    """Publish a TaskStatus without a change: the authoritative answer to a stale report."""
+
+    msg: TaskStatus
+
+
+Effect = Changed | Announce | SendAward | Publish
+
+
+@dataclass
+class Round:
+    """One open round of one task: bids while collecting, then the award to one candidate at a time."""
+
+    task_id: str
+    round: int
+    deadline: float
+    announcement: AuctionAnnouncement | None = None
+    expected: frozenset[str] = frozenset()
+    bids: dict[str, Bid] = field(default_factory=dict)
+    last_announce: float = 0.0
+    #: Finite bids as (value, robot), best first, once the round closed.
+    ranking: list[tuple[float, str]] | None = None
+    declined: set[str] = field(default_factory=set)
+    candidate: str | None = None
+    value: float = 0.0
+    attempts: int = 0
+    last_sent: float = -math.inf
+
+    @property
+    def id(self) -> str:
+        return round_id(self.task_id, self.round)
+
+    @property
+    def collecting(self) -> bool:
+        return self.ranking is None
+
+
+@dataclass
+class Counters:
+    rounds: int = 0
+    awards_sent: int = 0
+    late_bids: int = 0
+    stale_acks: int = 0
+    stale_reports: int = 0
+    declines: int = 0
+    no_ack: int = 0
+
+
+def parse_round(auction_id: str) -> tuple[str, int] | None:
+    """``s1-0007/r2`` -> (``s1-0007``, 2); None for anything else."""
+    task_id, sep, rnd = auction_id.rpartition("/r")
+    if not sep or not rnd.isdigit():
+        return None
+    return task_id, int(rnd)
+
+
+class Auctioneer:
+    """All tasks of one station and their open rounds; see the module docstring for the rules."""
+
+    def __init__(self, station: str, config: AuctionConfig | None = None, entries: list[TaskEntry] = ()) -> None:
+        self.station = station
+        self.config = config or AuctionConfig()
+        self.tasks: dict[str, TaskEntry] = {e.id: e for e in entries}
+        self.rounds: dict[str, Round] = {}
+        self.alive: set[str] = set()
+        #: Robots that another station, or the robot itself, reports as holding a task:
+        #: robot -> (task id, when heard). Owners repeat it, so a lost "completed" ages out.
+        self.busy_elsewhere: dict[str, tuple[str, float]] = {}
+        #: Robots calling for help: not expected to bid, never awarded.
+        self.distressed: set[str] = set()
+        self.now: float | None = None
+        self.counters = Counters()
+        self._out: list[Effect] = []
+
+    # Reading -----------------------------------------------------------------------------------------
+    def take(self) -> list[Effect]:
+        """The effects produced since the last call, in order."""
+        out, self._out = self._out, []
+        return out
+
+    @property
+    def t(self) -> float:
+        return self.now if self.now is not None else 0.0
+
+    def holder_of(self, robot: str) -> TaskEntry | None:
+        return next((e for e in self.tasks.values() if e.held and e.robot == robot), None)
+
+    def is_busy(self, robot: str) -> bool:
+        if self.holder_of(robot) is not None:
+            return True
+        heard = self.busy_elsewhere.get(robot)
+        return heard is not None and self.t - heard[1] <= self.config.busy_ttl_s
+
+    def queued(self) -> int:
+        return sum(1 for e in self.tasks.values() if e.state in (TaskState.QUEUED, TaskState.AUCTIONING))
+
+    # Events ------------------------------------------------------------------------------------------
+    def clock(self, t: float) -> None:
+        """Simulated time moved to ``t``: close due rounds, re-send awards, announce due tasks."""
+        self.now = max(t, self.now) if self.now is not None else t
+        self._pump()
+
+    def submitted(self, entry: TaskEntry) -> None:
+        """A task the store has just committed."""
+        self.tasks[entry.id] = entry
+        self._pump()
+
+    def robot_alive(self, robot: str) -> None:
+        self.alive.add(robot)
+        self._pump()
+
+    def robot_lost(self, robot: str, why: str = "liveliness lost") -> None:
+        """The robot vanished: free what it held or was being awarded, from its last reported progress."""
+        self.alive.discard(robot)
+        self.busy_elsewhere.pop(robot, None)
+        self.distressed.discard(robot)
+        for entry in list(self.tasks.values()):
+            if entry.held and entry.robot == robot:
+                self._requeue_remaining(entry, f"robot {robot} {why}")
+        for rnd in list(self.rounds.values()):
+            if rnd.candidate == robot:
+                rnd.declined.add(robot)
+                self._award_next(rnd, f"candidate {robot} {why}")
+        self._pump()
+
+    def robot_in_distress(self, robot: str, task_id: str | None, why: str) -> None:
+        """A help call: the robot's task (ours) is given to another robot."""
+        self.distressed.add(robot)
+        entry = self.tasks.get(task_id) if task_id else None
+        if entry is None or not (entry.held and entry.robot == robot):
+            entry = self.holder_of(robot)
+        if entry is not None and entry.held and entry.robot == robot:
+            self._requeue_remaining(entry, f"robot {robot} called for help: {why}")
+        for rnd in list(self.rounds.values()):
+            if rnd.candidate == robot:
+                rnd.declined.add(robot)
+                self._award_next(rnd, f"candidate {robot} called for help")
+        self._pump()
+
+    def bid(self, bid: Bid) -> None:
+        self.distressed.discard(bid.robot)
+        parsed = parse_round(bid.auction_id)
+        rnd = self.rounds.get(parsed[0]) if parsed else None
+        if rnd is None or parsed[1] != rnd.round or bid.round != rnd.round or not rnd.collecting:
+            self.counters.late_bids += 1
+            return
+        if bid.t > rnd.deadline:  # stamped after the deadline: late even if it arrived in time
+            self.counters.late_bids += 1
+            return
+        rnd.bids.setdefault(bid.robot, bid)
+        self._pump()
+
+    def ack(self, ack: AwardAck) -> None:
+        parsed = parse_round(ack.auction_id)
+        entry = self.tasks.get(parsed[0]) if parsed else None
+        if entry is None or parsed[1] != ack.round:
+            self.counters.stale_acks += 1
+            return
+        rnd = self.rounds.get(entry.id)
+        if rnd is not None and rnd.round == ack.round and rnd.candidate == ack.robot and not rnd.collecting:
+            if ack.accept:
+                self._assigned(entry, rnd, ack.robot)
+            else:
+                self.counters.declines += 1
+                rnd.declined.add(ack.robot)
+                self._award_next(rnd, f"{ack.robot} declined round {rnd.round}: {ack.reason or 'no reason'}")
+        elif entry.held and entry.robot == ack.robot:
+            pass  # a repeated acknowledgement of what it already holds
+        elif ack.accept:
+            self.counters.stale_acks += 1
+            self._robot_claims(entry, ack.robot, ack.round, TaskState.ASSIGNED, None, f"late accept by {ack.robot}")
+        else:
+            self.counters.stale_acks += 1
+        self._pump()
+
+    def progress(self, p: TaskProgress) -> None:
+        """A robot's report on a task of ours: progress, completion, failure or a transfer under way."""
+        self._report(p.task_id, p.robot, p.round, p.state, p.body, p.reason)
+
+    def status_seen(self, status: TaskStatus, role: str, speaker: str) -> None:
+        """A TaskStatus somebody else published: who holds what, and robots' reports on our tasks."""
+        if status.station == self.station and role == "station":
+            return
+        if status.robot and status.task_id not in self.tasks:
+            if status.state in HELD:
+                self.busy_elsewhere[status.robot] = (status.task_id, self.t)
+            elif self.busy_elsewhere.get(status.robot, ("",))[0] == status.task_id:
+                del self.busy_elsewhere[status.robot]
+        if role == "robot" and status.task_id in self.tasks and status.robot:
+            self._report(status.task_id, status.robot, status.round, status.state, None, status.reason)
+        self._pump()
+
+    def robot_info(self, info: RobotInfo) -> None:
+        """What a robot says of itself: the task it is committed to, if any."""
+        task = info.committed_task
+        if task and task not in self.tasks:
+            self.busy_elsewhere[info.robot] = (task, self.t)
+        elif not task and info.robot in self.busy_elsewhere:
+            del self.busy_elsewhere[info.robot]
+        self._pump()
+
+    def transfer_announced(self, ann: AuctionAnnouncement, robot: str) -> None:
+        """The holding robot auctions the rest of our task (a transfer round)."""
+        entry = self.tasks.get(ann.task.id)
+        if entry is None or not entry.held or entry.robot != robot or ann.round < entry.round:
+            return
+        if entry.state != TaskState.TRANSFERRING or ann.round > entry.round:
+            entry.round = ann.round
+            self._change(entry, TaskState.TRANSFERRING, f"{robot} auctions the rest in round {ann.round}")
+
+    # Rounds ------------------------------------------------------------------------------------------
+    def _pump(self) -> None:
+        if self.now is None:
+            return
+        for rnd in list(self.rounds.values()):
+            if rnd.collecting:
+                if self.now >= rnd.deadline or self._everyone_answered(rnd):
+                    self._close(rnd)
+                elif self._waiting(rnd) and self.now - rnd.last_announce >= self.config.announce_retry_s:
+                    rnd.last_announce = self.now
+                    self._out.append(Announce(rnd.announcement))
+            elif rnd.candidate is not None and self.now - rnd.last_sent >= self.config.award_retry_s:
+                if rnd.attempts >= self.config.award_attempts:
+                    self.counters.no_ack += 1
+                    rnd.declined.add(rnd.candidate)
+                    self._award_next(rnd, f"no acknowledgement from {rnd.candidate} after {rnd.attempts} awards")
+                else:
+                    self._send_award(rnd)
+        self._announce_due()
+
+    def _announce_due(self) -> None:
+        due = sorted(
+            (e for e in self.tasks.values() if e.state == TaskState.QUEUED and e.not_before <= self.now),
+            key=lambda e: (-e.priority, e.seq),
+        )
+        for entry in due:
+            if len(self.rounds) >= self.config.max_parallel:
+                return
+            self._open(entry)
+
+    def _open(self, entry: TaskEntry) -> None:
+        entry.round += 1
+        entry.robot, entry.awarding = None, False
+        deadline = self.now + self.config.bid_window_s
+        ann = AuctionAnnouncement(
+            auction_id=round_id(entry.id, entry.round),
+            round=entry.round,
+            auctioneer=self.station,
+            task=entry.task.header,
+            deadline=deadline,
+            t=self.now,
+        )
+        expected = frozenset(r for r in self.alive if not self.is_busy(r) and r not in self.distressed)
+        self.rounds[entry.id] = Round(entry.id, entry.round, deadline, ann, expected, last_announce=self.now)
+        self.counters.rounds += 1
+        self._change(entry, TaskState.AUCTIONING, f"round {entry.round} announced, bids due at {deadline:g}")
+        self._out.append(Announce(ann))
+
+    def _waiting(self, rnd: Round) -> set[str]:
+        """Expected robots that are still alive, free and silent."""
+        return {
+            r
+            for r in rnd.expected
+            if r in self.alive and r not in rnd.bids and not self.is_busy(r) and r not in self.distressed
+        }
+
+    def _everyone_answered(self, rnd: Round) -> bool:
+        return bool(rnd.bids) and not self._waiting(rnd)
+
+    def _close(self, rnd: Round) -> None:
+        finite = [(b.value, b.robot) for b in rnd.bids.values() if b.kind == BidKind.BID and math.isfinite(b.value)]
+        rnd.ranking = sorted(finite)
+        if not rnd.ranking:
+            self._no_bid(self.tasks[rnd.task_id], rnd)
+            return
+        self._award_next(rnd, "")
+
+    def _eligible(self, rnd: Round, robot: str) -> bool:
+        if robot in rnd.declined or robot not in self.alive or robot in self.distressed or self.is_busy(robot):
+            return False
+        return not any(o is not rnd and o.candidate == robot for o in self.rounds.values())
+
+    def _award_next(self, rnd: Round, why: str) -> None:
+        entry = self.tasks[rnd.task_id]
+        rnd.candidate = None
+        for value, robot in rnd.ranking or []:
+            if self._eligible(rnd, robot):
+                rnd.candidate, rnd.value, rnd.attempts, rnd.last_sent = robot, value, 0, -math.inf
+                entry.robot, entry.awarding = robot, True
+                reason = f"awarding round {rnd.round} to {robot} (BID {value:.4g})"
+                self._change(entry, TaskState.AUCTIONING, f"{why}; {reason}" if why else reason)
+                self._send_award(rnd)
+                return
+        del self.rounds[rnd.task_id]
+        self._requeue(entry, f"{why}; no bidder of round {rnd.round} left" if why else "no eligible bidder", 1)
+
+    def _send_award(self, rnd: Round) -> None:
+        rnd.attempts += 1
+        rnd.last_sent = self.t
+        self.counters.awards_sent += 1
+        entry = self.tasks[rnd.task_id]
+        self._out.append(
+            SendAward(
+                Award(
+                    auction_id=rnd.id,
+                    round=rnd.round,
+                    task_id=entry.id,
+                    robot=rnd.candidate,
+                    auctioneer=self.station,
+                    value=rnd.value,
+                    attempt=rnd.attempts,
+                    t=self.t,
+                )
+            )
+        )
+
+    def _assigned(self, entry: TaskEntry, rnd: Round, robot: str) -> None:
+        del self.rounds[entry.id]
+        entry.robot, entry.awarding, entry.no_bid_rounds = robot, False, 0
+        self._change(entry, TaskState.ASSIGNED, f"{robot} accepted round {rnd.round} (BID {rnd.value:.4g})")
+
+    def _no_bid(self, entry: TaskEntry, rnd: Round) -> None:
+        del self.rounds[entry.id]
+        answers = f"{len(rnd.bids)} answer(s), none finite" if rnd.bids else "no answer"
+        self._requeue(entry, f"round {rnd.round}: {answers}", 1)
+
+    def _requeue(self, entry: TaskEntry, why: str, no_bid: int) -> None:
+        entry.no_bid_rounds += no_bid
+        entry.robot, entry.awarding = None, False
+        if self.config.max_rounds and entry.round >= self.config.max_rounds:
+            self._change(entry, TaskState.FAILED, f"{why}; gave up after {entry.round} rounds")
+            return
+        delay = self.config.backoff(entry.no_bid_rounds)
+        entry.not_before = self.t + delay
+        self._change(entry, TaskState.QUEUED, f"{why}; next round at {entry.not_before:g} (back-off {delay:g} s)")
+
+    def _requeue_remaining(self, entry: TaskEntry, why: str) -> None:
+        """Queue the sub-tasks not yet done, starting where the last done one left off."""
+        self.rounds.pop(entry.id, None)
+        body = entry.task.body
+        if body and all(s.done for s in body):
+            self._change(entry, TaskState.COMPLETED, f"{why}; every sub-task was already reported done")
+            return
+        header = msgspec.structs.replace(entry.task.header, start=entry.remaining_start())
+        entry.task = msgspec.structs.replace(entry.task, header=header)
+        entry.robot, entry.awarding, entry.no_bid_rounds, entry.not_before = None, False, 0, self.t
+        self._change(entry, TaskState.QUEUED, f"{why}; re-auctioning {sum(not s.done for s in body)} sub-task(s)")
+
+    # Robots' reports -------------------------------------------------------------------------------
+    def _report(
+        self, task_id: str, robot: str, round_: int, state: TaskState, body: list[SubTask] | None, reason: str
+    ) -> None:
+        entry = self.tasks.get(task_id)
+        if entry is None:
+            return
+        if entry.terminal:
+            if not (entry.robot == robot and state == entry.state):
+                self._stale(entry)
+            return
+        if entry.held and entry.robot == robot:
+            entry.round = max(entry.round, round_)  # a transfer round it runs itself
+            self._holder_reports(entry, state, body, reason)
+        elif state in HELD | {TaskState.COMPLETED}:
+            self._robot_claims(entry, robot, round_, state, body, f"{robot} reports holding it in round {round_}")
+        self._pump()
+
+    def _holder_reports(self, entry: TaskEntry, state: TaskState, body: list[SubTask] | None, reason: str) -> None:
+        moved = self._take_body(entry, body)
+        if state == TaskState.COMPLETED:
+            entry.progress, entry.done_subtasks = 1.0, len(entry.task.body)
+            self._change(entry, TaskState.COMPLETED, f"{entry.robot} finished" + (f": {reason}" if reason else ""))
+        elif state == TaskState.FAILED:
+            self._requeue_remaining(entry, f"{entry.robot} failed: {reason or 'no reason'}")
+        elif state == TaskState.TRANSFERRING and entry.state != TaskState.TRANSFERRING:
+            self._change(entry, TaskState.TRANSFERRING, f"{entry.robot} is transferring the rest")
+        elif state in (TaskState.UNDERWAY, TaskState.ASSIGNED) and entry.state == TaskState.ASSIGNED and moved:
+            self._change(entry, TaskState.UNDERWAY, f"{entry.robot} under way, {entry.done_subtasks} done")
+        elif state == TaskState.UNDERWAY and entry.state == TaskState.ASSIGNED:
+            self._change(entry, TaskState.UNDERWAY, f"{entry.robot} under way")
+        elif moved:
+            self._change(entry, entry.state, f"{entry.robot}: {entry.done_subtasks} sub-task(s) done")
+
+    def _robot_claims(
+        self, entry: TaskEntry, robot: str, round_: int, state: TaskState, body: list[SubTask] | None, why: str
+    ) -> None:
+        """A robot says it holds our task although the record names someone else (or nobody).
+
+        A newer round, or the round the holder is transferring in, is a transfer and wins. An older round is
+        adopted only while the task is between holders and nobody is being awarded; otherwise the robot
+        gets the authoritative status and drops it.
+        """
+        rnd = self.rounds.get(entry.id)
+        newer = round_ > entry.round or (entry.state == TaskState.TRANSFERRING and round_ == entry.round)
+        free = (not entry.held and (rnd is None or rnd.collecting)) or (entry.held and entry.robot not in self.alive)
+        if robot not in self.alive or not (newer or free) or (not newer and self.is_busy(robot)):
+            self.counters.stale_reports += 1
+            self._stale(entry)
+            return
+        self.rounds.pop(entry.id, None)
+        entry.round = max(entry.round, round_)
+        entry.robot, entry.awarding = robot, False
+        self._take_body(entry, body)
+        self.busy_elsewhere.pop(robot, None)
+        if state == TaskState.COMPLETED:
+            entry.progress = 1.0
+            self._change(entry, TaskState.COMPLETED, f"{why}; finished")
+            return
+        new_state = state if state in (TaskState.UNDERWAY, TaskState.TRANSFERRING) else TaskState.ASSIGNED
+        self._change(entry, new_state, why)
+
+    def _take_body(self, entry: TaskEntry, body: list[SubTask] | None) -> bool:
+        """Adopt the robot's done flags (done stays done); True when more sub-tasks are done now."""
+        if not body or len(body) != len(entry.task.body):
+            return False
+        merged = [
+            msgspec.structs.replace(mine, done=True) if theirs.done and not mine.done else mine
+            for mine, theirs in zip(entry.task.body, body, strict=True)
+        ]
+        done = sum(s.done for s in merged)
+        if done == entry.done_subtasks:
+            return False
+        entry.task = msgspec.structs.replace(entry.task, body=merged)
+        entry.done_subtasks, entry.progress = done, done / len(merged)
+        return True
+
+    def _stale(self, entry: TaskEntry) -> None:
+        self._out.append(Publish(entry.status(self.station, self.t)))
+
+    def _change(self, entry: TaskEntry, state: TaskState, reason: str) -> None:
+        entry.state, entry.reason, entry.updated = state, reason, self.t
+        self._out.append(Changed(entry, reason, entry.status(self.station, self.t)))
+
+    # Restart -----------------------------------------------------------------------------------------
+    def recover(self, alive: set[str]) -> None:
+        """Carry on from the database after a restart, given the robots alive now.
+
+        An award in flight is re-sent to the same robot (it answers a repeated award as before); a round
+        that was collecting starts again as a new round (its bids were lost); a task held by a robot that
+        is gone is re-auctioned from its last reported progress.
+        """
+        self.alive = set(alive)
+        for entry in self.tasks.values():
+            self.now = max(self.now or 0.0, entry.updated)
+        for entry in self.tasks.values():
+            if entry.state == TaskState.AUCTIONING and entry.awarding and entry.robot:
+                rnd = Round(entry.id, entry.round, entry.updated, ranking=[], candidate=entry.robot)
+                self.rounds[entry.id] = rnd
+            elif entry.state == TaskState.AUCTIONING:
+                entry.not_before = 0.0
+                self._change(entry, TaskState.QUEUED, f"station restarted during round {entry.round}")
+            elif entry.held and entry.robot not in self.alive:
+                self._requeue_remaining(entry, f"robot {entry.robot} gone while the station was down")
+        # Decisions wait for the world's clock.
+        self.now = None

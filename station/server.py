@@ -1,0 +1,360 @@
+"""The station process: one main loop over one inbox, driving the auctioneer, docks and help desk.
+
+Zenoh callbacks only enqueue. The loop drains the inbox in arrival order,
+feeds each item to the part that owns it, commits what changed to SQLite and
+only then publishes (TaskStatus, announcements, awards, dock answers). Time is
+the world's ``Clock`` (``btfleet/<fleet>/world/main/clock``); the wall clock
+only bounds how long the loop sleeps. Without a world, any process may publish
+``Clock`` on that key (tests use a client node with role ``world`` and id
+``main``): the station cannot tell the difference, and it decides nothing
+before the first tick.
+
+In lockstep (``Clock.mode == lockstep``) the station publishes ``StepDone``
+for each step after that step's outputs.
+"""
+
+from __future__ import annotations
+
+import collections
+import logging
+import signal
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from protocol import keys
+from protocol.codec import ProtocolError, decode, encode
+from protocol.keys import WORLD_ID
+from protocol.messages import (
+    Clock,
+    ClockMode,
+    ErrorReply,
+    HelpList,
+    MapRequest,
+    OccupancyGrid,
+    Pose,
+    StationInfo,
+    StepDone,
+    SubmitReply,
+    TaskList,
+    TaskQuery,
+    TaskSubmission,
+    WorldEventKind,
+)
+from protocol.transport import Envelope, LivelinessChange, Node, TransportSettings
+
+from .auctioneer import Announce, AuctionConfig, Auctioneer, Changed, Publish, SendAward
+from .docks import Docks, ring
+from .help import HelpDesk
+from .intake import Area, Bounds, IntakeError, build_task, check
+from .records import Event, TaskEntry
+from .store import Store
+
+log = logging.getLogger("btfleet.station")
+
+
+@dataclass
+class StationConfig:
+    fleet: str
+    id: str
+    pose: Pose
+    docks: int = 2
+    db: Path | str = "station.db"
+    bounds: Bounds | None = None
+    auction: AuctionConfig = field(default_factory=AuctionConfig)
+    #: StationInfo is published on change and at least this often (simulated seconds).
+    info_period_s: float = 1.0
+    #: TaskStatus of held tasks is repeated this often, so other stations know who is busy.
+    status_period_s: float = 2.0
+    #: Re-ask the world's map queryable this often (wall seconds) until it answers.
+    map_retry_s: float = 2.0
+    sync: str = "FULL"
+
+
+class StationServer:
+    """One station: ``StationServer(config, settings).run(stop)``."""
+
+    def __init__(self, config: StationConfig, settings: TransportSettings) -> None:
+        self.cfg = config
+        self.store = Store(config.db, config.id, config.sync)
+        self.auction = Auctioneer(config.id, config.auction, self.store.tasks())
+        self.help = HelpDesk(self.store.help_calls())
+        self.docks = Docks(config.id, ring(config.pose, config.docks), self.store.docks())
+        self.area: Area | None = Area(config.bounds) if config.bounds else None
+        self.node = Node(settings, config.fleet, "station", config.id)
+        self.clock: Clock | None = None
+        self._maps: collections.deque = collections.deque()
+        self._map_asked = -1e18
+        self._last_info: tuple | None = None
+        self._info_at = -1e18
+        self._status_at = 0.0
+        self._declare()
+        self._recover()
+
+    # Set-up -------------------------------------------------------------------------------------------
+    def _declare(self) -> None:
+        n, k, sid = self.node, self.node.keys, self.cfg.id
+        n.subscribe(
+            [
+                k.key(keys.CLOCK, WORLD_ID),
+                k.any_speaker(keys.BID, subject=sid),
+                k.any_speaker(keys.AWARD_ACK, subject=sid),
+                k.any_speaker(keys.PROGRESS, subject=sid),
+                k.any_speaker(keys.DOCK_REQUEST, subject=sid),
+                k.any_speaker(keys.HELP),
+                k.any_speaker(keys.ROBOT_INFO),
+                k.any_speaker(keys.TASK_STATUS, role="station"),
+                k.any_speaker(keys.TASK_STATUS, role="robot"),
+                k.any_speaker(keys.ANNOUNCE, role="robot"),
+                k.key(keys.WORLD_EVENT, WORLD_ID),
+            ]
+        )
+        for topic in (keys.SUBMIT, keys.TASKS, keys.HELP_LIST):
+            n.serve(topic)
+        n.watch_liveliness("robot")
+        n.declare_alive()
+
+    def _recover(self) -> None:
+        alive = set()
+        for reply in self.node.session.liveliness().get(self.node.keys.alive_all("robot"), timeout=1.0):
+            if reply.ok is not None:
+                alive.add(str(reply.ok.key_expr).split("/")[3])
+        self.auction.recover(alive)
+        for robot in [h for h in self.docks.state.holders if h] + list(self.docks.state.queue):
+            if robot not in alive:
+                self.docks.robot_gone(robot, self.auction.t)
+        self._flush()
+        held = sum(1 for e in self.auction.tasks.values() if e.held)
+        log.info(
+            "database %s: %d task(s), %d held, %d open; robots alive: %s",
+            self.cfg.db,
+            len(self.auction.tasks),
+            held,
+            self.auction.queued(),
+            ", ".join(sorted(alive)) or "none",
+        )
+
+    # The loop -----------------------------------------------------------------------------------------
+    def run(self, stop: threading.Event | None = None) -> None:
+        """Serve until ``stop`` is set (or SIGINT/SIGTERM when run as the main thread)."""
+        stop = stop or threading.Event()
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, lambda *_: stop.set())
+        if self.area is None:
+            log.info("no --bounds: asking the world's map queryable for the map")
+        print(f"station {self.cfg.id} ready", flush=True)
+        import time  # wall time only paces map requests, never a decision
+
+        try:
+            while not stop.is_set():
+                self.node.inbox.wait(0.05)
+                if self.area is None and time.monotonic() - self._map_asked > self.cfg.map_retry_s:
+                    self._map_asked = time.monotonic()
+                    self._ask_map()
+                while self._maps:
+                    self._take_map(self._maps.popleft())
+                for item in self.node.inbox.drain():
+                    try:
+                        self._handle(item)
+                    except Exception:  # a bug must not take the station down with the fleet's tasks
+                        log.exception("failed to handle %s", getattr(item, "key", item))
+                self._flush()
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        try:
+            self.node.close()
+        finally:
+            self.store.close()
+
+    def _handle(self, item: Envelope | LivelinessChange) -> None:
+        if isinstance(item, LivelinessChange):
+            if item.role == "robot":
+                self._liveliness(item.id, item.alive)
+            return
+        msg, parts = item.msg, item.parts
+        topic = parts.topic
+        a = self.auction
+        if topic is keys.CLOCK:
+            self._tick(msg)
+        elif topic is keys.SUBMIT:
+            self._submit(item)
+        elif topic is keys.TASKS:
+            self.node.reply(item, self._tasks(msg))
+        elif topic is keys.HELP_LIST:
+            self.node.reply(item, HelpList(station=self.cfg.id, calls=self.help.query(msg)))
+        elif topic is keys.BID:
+            self.help.working_again(msg.robot)
+            a.bid(msg)
+        elif topic is keys.AWARD_ACK:
+            a.ack(msg)
+        elif topic is keys.PROGRESS:
+            self.help.working_again(msg.robot)
+            a.progress(msg)
+        elif topic is keys.TASK_STATUS:
+            a.status_seen(msg, parts.role, parts.speaker)
+        elif topic is keys.ROBOT_INFO:
+            a.robot_info(msg)
+        elif topic is keys.ANNOUNCE:
+            a.transfer_announced(msg, parts.speaker)
+        elif topic is keys.HELP:
+            if self.help.call(msg, a.t):
+                log.warning("help call from %s (%s) at (%.2f, %.2f)", msg.robot, msg.reason, msg.pose.x, msg.pose.y)
+                a.robot_in_distress(msg.robot, msg.task_id, f"{msg.reason}: {msg.text}" if msg.text else msg.reason)
+        elif topic is keys.DOCK_REQUEST:
+            self._dock_answers(self.docks.request(msg, a.t))
+        elif topic is keys.WORLD_EVENT and msg.kind == WorldEventKind.UNDOCKED:
+            self._undocked(msg.robot)
+
+    def _undocked(self, robot: str | None) -> None:
+        if robot and self.docks.dock_of(robot) is not None:
+            self._dock_answers(self.docks.robot_gone(robot, self.auction.t))
+
+    def _liveliness(self, robot: str, alive: bool) -> None:
+        if alive:
+            self.auction.robot_alive(robot)
+            return
+        log.warning("robot %s vanished (liveliness)", robot)
+        self.auction.robot_lost(robot)
+        self._dock_answers(self.docks.robot_gone(robot, self.auction.t))
+
+    def _tick(self, clock: Clock) -> None:
+        self.clock = clock
+        self.auction.clock(clock.t)
+        t = self.auction.t
+        if t - self._status_at >= self.cfg.status_period_s:
+            self._status_at = t
+            for entry in self.auction.tasks.values():
+                if entry.held:
+                    self.node.publish(keys.TASK_STATUS, entry.status(self.cfg.id, t))
+        if clock.mode == ClockMode.LOCKSTEP:
+            self._flush()
+            self.node.publish(keys.STEP_DONE, StepDone(participant=self.cfg.id, role="station", step=clock.step))
+
+    # Intake and queries ------------------------------------------------------------------------------
+    def _submit(self, item: Envelope) -> None:
+        sub: TaskSubmission = item.msg
+        try:
+            check(sub, self.area)
+        except IntakeError as exc:
+            log.info("refused a submission: %s", exc)
+            self.node.reply(item, SubmitReply(ok=False, station=self.cfg.id, error=str(exc), field=exc.field))
+            return
+        entry, _ = self._accept(sub)  # committed before the reply
+        self.node.reply(item, SubmitReply(ok=True, task_id=entry.id, station=self.cfg.id))
+
+    def _accept(self, sub: TaskSubmission) -> tuple[TaskEntry, bool]:
+        now = self.auction.t
+
+        def build(task_id: str, seq: int) -> TaskEntry:
+            task = build_task(sub, task_id, self.cfg.id, self.cfg.fleet, now)
+            return TaskEntry(task=task, seq=seq, not_before=sub.release_time, created=now, updated=now)
+
+        entry, new = self.store.add_task(build, sub.client_ref)
+        if new:
+            log.info("accepted %s: %s -> %s", entry.id, _xy(sub.start), _xy(sub.goal))
+            self.auction.submitted(entry)
+        return entry, new
+
+    def preload(self, subs: list[TaskSubmission], source: str) -> None:
+        """Accept tasks from a file at start; a task already accepted (same client_ref) is skipped."""
+        for i, sub in enumerate(subs):
+            try:
+                check(sub, self.area)
+            except IntakeError as exc:
+                raise IntakeError(exc.field, f"{source} task {i}: {exc}") from None
+        added = sum(self._accept(sub)[1] for sub in subs)
+        self._flush()
+        log.info("%s: %d task(s), %d new", source, len(subs), added)
+
+    def _tasks(self, q: TaskQuery) -> TaskList:
+        records = [
+            e.record()
+            for e in self.auction.tasks.values()
+            if (q.task_id is None or e.id == q.task_id) and (not q.states or e.state in q.states)
+        ]
+        return TaskList(station=self.cfg.id, tasks=records)
+
+    # The world's map -----------------------------------------------------------------------------------
+    def _ask_map(self) -> None:
+        key = self.node.keys.key(keys.MAP, WORLD_ID)
+        try:
+            self.node.session.get(key, self._on_map_reply, payload=encode(MapRequest()), timeout=2.0)
+        except Exception as exc:  # a closed session at shutdown
+            log.debug("map request failed: %s", exc)
+
+    def _on_map_reply(self, reply) -> None:  # Zenoh thread: enqueue only
+        if reply.ok is not None:
+            self._maps.append((str(reply.ok.key_expr), reply.ok.payload.to_bytes()))
+            self.node.inbox._wakeup.set()
+
+    def _take_map(self, item: tuple[str, bytes]) -> None:
+        key, data = item
+        try:
+            grid = decode(data, OccupancyGrid, key)
+        except ProtocolError:
+            log.warning("the world's map reply is not a map: %s", decode(data, ErrorReply, key).error)
+            return
+        self.area = Area.from_grid(grid)
+        site = next((s for s in grid.stations if s.id == self.cfg.id), None)
+        if site is not None and site.docks and len(site.docks) >= self.docks.total:
+            self.docks.positions = list(site.docks[: self.docks.total])
+        log.info("map %s: tasks must lie in %s", grid.info.name, self.area.bounds)
+
+    # Output ---------------------------------------------------------------------------------------------
+    def _dock_answers(self, answers) -> None:
+        if self.docks.changed:
+            with self.store.transaction():
+                self.store.save_docks(self.docks.state)
+            self.docks.changed = False
+        for answer in answers:
+            self.node.publish(keys.DOCK, answer, subject=answer.robot)
+
+    def _flush(self) -> None:
+        """Commit everything that changed, then publish what depends on it, in order."""
+        effects = self.auction.take()
+        helps = self.help.take_dirty()
+        if effects or helps:
+            with self.store.transaction():
+                for fx in effects:
+                    if isinstance(fx, Changed):
+                        s = fx.status
+                        self.store.save(fx.entry)
+                        self.store.append(Event(s.task_id, s.t, s.state.value, s.robot, s.round, s.progress, fx.reason))
+                for h in helps:
+                    self.store.save_help(h)
+        t = self.auction.t
+        for fx in effects:
+            if isinstance(fx, Changed):
+                log.info("%s %s: %s", fx.status.task_id, fx.status.state.value, fx.reason)
+                self.node.publish(keys.TASK_STATUS, fx.status)
+            elif isinstance(fx, Announce):
+                self.node.publish(keys.ANNOUNCE, fx.msg)
+            elif isinstance(fx, SendAward):
+                self.node.publish(keys.AWARD, fx.msg, subject=fx.msg.robot)
+            elif isinstance(fx, Publish):
+                self.node.publish(keys.TASK_STATUS, fx.msg)
+        self._publish_info(t)
+
+    def _publish_info(self, t: float) -> None:
+        info = (self.docks.free, self.auction.queued())
+        if self.clock is None and self._last_info is not None:
+            return
+        if info == self._last_info and t - self._info_at < self.cfg.info_period_s:
+            return
+        self._last_info, self._info_at = info, t
+        msg = StationInfo(
+            station=self.cfg.id,
+            pose=self.cfg.pose,
+            docks_total=self.docks.total,
+            docks_free=self.docks.free,
+            queued_tasks=info[1],
+            t=t,
+        )
+        self.node.publish(keys.STATION_INFO, msg)
+
+
+def _xy(p) -> str:
+    return f"({p.x:g}, {p.y:g})"
