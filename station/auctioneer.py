@@ -403,6 +403,7 @@ class Auctioneer:
                     value=rnd.value,
                     attempt=rnd.attempts,
                     t=self.t,
+                    task=entry.task,
                 )
             )
         )

@@ -73,6 +73,8 @@ class Award(Message, kw_only=True):
     value: BidValue = 0.0
     attempt: Count = 0
     t: SimTime = 0.0
+    #: The whole task (header and body with done flags), so the winner needs no second request.
+    task: Task | None = None
 
 
 class AwardAck(Message, kw_only=True):
