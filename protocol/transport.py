@@ -293,7 +293,11 @@ class Node:
 
         key = self.keys.key(topic, speaker, None, role)
         answers: list[Message] = []
-        for reply in self.session.get(key, payload=encode(request), timeout=timeout):
+        # No consolidation: several speakers answer on the same (wildcard) key, and each answer counts.
+        replies = self.session.get(
+            key, payload=encode(request), timeout=timeout, consolidation=zenoh.ConsolidationMode.NONE
+        )
+        for reply in replies:
             if reply.ok is None:
                 answers.append(ErrorReply(error=f"query {key} failed: {reply.err.payload.to_string()}"))
                 continue

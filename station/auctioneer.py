@@ -484,6 +484,11 @@ class Auctioneer:
         gets the authoritative status and drops it.
         """
         rnd = self.rounds.get(entry.id)
+        if rnd is not None and rnd.candidate == robot and rnd.round == round_ and not rnd.collecting:
+            # It accepted and got to work, but the acknowledgement was lost: the report is the acceptance.
+            self._assigned(entry, rnd, robot)
+            self._holder_reports(entry, state, body, "")
+            return
         newer = round_ > entry.round or (entry.state == TaskState.TRANSFERRING and round_ == entry.round)
         free = (not entry.held and (rnd is None or rnd.collecting)) or (entry.held and entry.robot not in self.alive)
         if robot not in self.alive or not (newer or free) or (not newer and self.is_busy(robot)):
