@@ -62,6 +62,8 @@ class AuctionConfig:
     max_rounds: int = 0
     #: How long another station's or a robot's word that a robot holds a task counts without a repeat.
     busy_ttl_s: float = 10.0
+    #: After a restart, how long a holder may take to show up alive before its task is re-auctioned.
+    recover_grace_s: float = 2.0
 
     def backoff(self, no_bid_rounds: int) -> float:
         return min(self.backoff_base_s * 2 ** max(0, no_bid_rounds - 1), self.backoff_max_s)
@@ -162,6 +164,9 @@ class Auctioneer:
         #: Robots calling for help: not expected to bid, never awarded.
         self.distressed: set[str] = set()
         self.now: float | None = None
+        #: Holders not yet seen alive after a restart, and until when they may appear.
+        self.unconfirmed: set[str] = set()
+        self.grace_until: float | None = None
         self.counters = Counters()
         self._out: list[Effect] = []
 
@@ -191,6 +196,8 @@ class Auctioneer:
     def clock(self, t: float) -> None:
         """Simulated time moved to ``t``: close due rounds, re-send awards, announce due tasks."""
         self.now = max(t, self.now) if self.now is not None else t
+        if self.unconfirmed and self.grace_until is None:
+            self.grace_until = self.now + self.config.recover_grace_s
         self._pump()
 
     def submitted(self, entry: TaskEntry) -> None:
@@ -200,6 +207,7 @@ class Auctioneer:
 
     def robot_alive(self, robot: str) -> None:
         self.alive.add(robot)
+        self.unconfirmed.discard(robot)
         self._pump()
 
     def robot_lost(self, robot: str, why: str = "liveliness lost") -> None:
@@ -305,6 +313,10 @@ class Auctioneer:
     def _pump(self) -> None:
         if self.now is None:
             return
+        if self.grace_until is not None and self.now >= self.grace_until:
+            gone, self.unconfirmed, self.grace_until = sorted(self.unconfirmed - self.alive), set(), None
+            for robot in gone:
+                self.robot_lost(robot, "gone while the station was down")
         for rnd in list(self.rounds.values()):
             if rnd.collecting:
                 if self.now >= rnd.deadline or self._everyone_answered(rnd):
@@ -447,9 +459,8 @@ class Auctioneer:
         entry = self.tasks.get(task_id)
         if entry is None:
             return
-        if entry.terminal:
-            if not (entry.robot == robot and state == entry.state):
-                self._stale(entry)
+        if entry.terminal:  # a repeated final report, or a ghost: either way the record answers
+            self._stale(entry)
             return
         if entry.held and entry.robot == robot:
             entry.round = max(entry.round, round_)  # a transfer round it runs itself
@@ -535,7 +546,8 @@ class Auctioneer:
 
         An award in flight is re-sent to the same robot (it answers a repeated award as before); a round
         that was collecting starts again as a new round (its bids were lost); a task held by a robot that
-        is gone is re-auctioned from its last reported progress.
+        does not show up alive within ``recover_grace_s`` of the first clock tick is re-auctioned from its
+        last reported progress (a liveliness query right after start can miss tokens).
         """
         self.alive = set(alive)
         for entry in self.tasks.values():
@@ -548,6 +560,6 @@ class Auctioneer:
                 entry.not_before = 0.0
                 self._change(entry, TaskState.QUEUED, f"station restarted during round {entry.round}")
             elif entry.held and entry.robot not in self.alive:
-                self._requeue_remaining(entry, f"robot {entry.robot} gone while the station was down")
+                self.unconfirmed.add(entry.robot)
         # Decisions wait for the world's clock.
         self.now = None

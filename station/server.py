@@ -84,6 +84,7 @@ class StationServer:
         self.node = Node(settings, config.fleet, "station", config.id)
         self.clock: Clock | None = None
         self._maps: collections.deque = collections.deque()
+        self._pending: tuple[list[TaskSubmission], str] | None = None
         self._map_asked = -1e18
         self._last_info: tuple | None = None
         self._info_at = -1e18
@@ -120,9 +121,9 @@ class StationServer:
             if reply.ok is not None:
                 alive.add(str(reply.ok.key_expr).split("/")[3])
         self.auction.recover(alive)
-        for robot in [h for h in self.docks.state.holders if h] + list(self.docks.state.queue):
-            if robot not in alive:
-                self.docks.robot_gone(robot, self.auction.t)
+        #: Dock users from before the restart, freed unless they show up alive within the grace period.
+        self._dock_suspects = {r for r in [*self.docks.state.holders, *self.docks.state.queue] if r and r not in alive}
+        self._dock_grace_until: float | None = None
         self._flush()
         held = sum(1 for e in self.auction.tasks.values() if e.held)
         log.info(
@@ -224,6 +225,13 @@ class StationServer:
         self.clock = clock
         self.auction.clock(clock.t)
         t = self.auction.t
+        if self._dock_suspects:
+            if self._dock_grace_until is None:
+                self._dock_grace_until = t + self.cfg.auction.recover_grace_s
+            elif t >= self._dock_grace_until:
+                for robot in sorted(self._dock_suspects - self.auction.alive):
+                    self._dock_answers(self.docks.robot_gone(robot, t))
+                self._dock_suspects = set()
         if t - self._status_at >= self.cfg.status_period_s:
             self._status_at = t
             for entry in self.auction.tasks.values():
@@ -237,6 +245,12 @@ class StationServer:
     def _submit(self, item: Envelope) -> None:
         sub: TaskSubmission = item.msg
         try:
+            if self.area is None:
+                raise IntakeError(
+                    "goal",
+                    f"station {self.cfg.id} cannot check the task yet: the world's map has not answered "
+                    "(start the world, or the station with --bounds)",
+                )
             check(sub, self.area)
         except IntakeError as exc:
             log.info("refused a submission: %s", exc)
@@ -259,7 +273,13 @@ class StationServer:
         return entry, new
 
     def preload(self, subs: list[TaskSubmission], source: str) -> None:
-        """Accept tasks from a file at start; a task already accepted (same client_ref) is skipped."""
+        """Accept tasks from a file at start; a task already accepted (same client_ref) is skipped.
+
+        Without ``--bounds`` they wait for the world's map, and are checked against it then.
+        """
+        if self.area is None:
+            self._pending = (subs, source)
+            return
         for i, sub in enumerate(subs):
             try:
                 check(sub, self.area)
@@ -302,6 +322,13 @@ class StationServer:
         if site is not None and site.docks and len(site.docks) >= self.docks.total:
             self.docks.positions = list(site.docks[: self.docks.total])
         log.info("map %s: tasks must lie in %s", grid.info.name, self.area.bounds)
+        if self._pending:
+            subs, source = self._pending
+            self._pending = None
+            try:
+                self.preload(subs, source)
+            except IntakeError as exc:
+                log.error("%s (the other tasks of the file were not accepted either)", exc)
 
     # Output ---------------------------------------------------------------------------------------------
     def _dock_answers(self, answers) -> None:

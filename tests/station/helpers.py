@@ -79,7 +79,8 @@ def records(node: Node, station: str = "*", timeout: float = 2.0) -> dict[str, T
     return out
 
 
-def wait_until(predicate, timeout: float, what: str):
+def wait_until(predicate, timeout: float, what: str, explain=None):
+    """Poll ``predicate``; on time-out fail naming ``what`` and, if given, what ``explain()`` says."""
     deadline = time.monotonic() + timeout
     last = None
     while time.monotonic() < deadline:
@@ -87,4 +88,15 @@ def wait_until(predicate, timeout: float, what: str):
         if last:
             return last
         time.sleep(0.05)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}" + (f"\n{explain()}" if explain else ""))
+
+
+def story(db: Path, task_ids=None) -> str:
+    """A station database's audit trail, one line per event, for failure messages."""
+    from station.store import read_events
+
+    return "\n".join(
+        f"{e.t} {e.task_id} {e.state} {e.robot} r{e.round} {e.reason}"
+        for e in read_events(db)
+        if task_ids is None or e.task_id in task_ids
+    )

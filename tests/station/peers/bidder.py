@@ -76,6 +76,10 @@ class Bidder:
         self.announcements: list[AuctionAnnouncement] = []
         self.awards: list[Award] = []
         self._answers: dict[str, bool] = {}  # auction id -> what we answered
+        #: Final reports the owner has not confirmed yet: re-sent every ``confirm_s`` (the owner may be down).
+        self.unconfirmed: dict[str, tuple[str, TaskProgress]] = {}
+        self.confirm_s = 1.0
+        self._resent_at = 0.0
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         k = node.keys
@@ -157,8 +161,8 @@ class Bidder:
         body = list(award.task.body) if award.task else []
         self.holding = Holding(award.task_id, award.auction_id, award.round, award.auctioneer, body, self.now)
         self.accepted.append(award.auction_id)
-        self.log(f"accepted {award.auction_id}")
         self._ack(award, True, "")
+        self.log(f"accepted {award.auction_id}")
 
     def _ack(self, award: Award, accept: bool, reason: str) -> None:
         msg = AwardAck(
@@ -167,6 +171,9 @@ class Bidder:
         self.node.publish(keys.AWARD_ACK, msg, subject=award.auctioneer)
 
     def _on_status(self, status: TaskStatus, speaker: str) -> None:
+        final = self.unconfirmed.get(status.task_id)
+        if final and speaker == final[0] and status.state == TaskState.COMPLETED:
+            del self.unconfirmed[status.task_id]
         h = self.holding
         if h is None or status.task_id != h.task_id or speaker != h.station:
             return
@@ -179,6 +186,10 @@ class Bidder:
 
     def _work(self) -> None:
         """One sub-task done per ``step_s`` simulated seconds; progress after each."""
+        if self.unconfirmed and self.now - self._resent_at >= self.confirm_s:
+            self._resent_at = self.now
+            for station, final in self.unconfirmed.values():
+                self.node.publish(keys.PROGRESS, final, subject=station)
         h = self.holding
         if h is None or self.now < h.next_at + self.step_s:
             return
@@ -198,6 +209,7 @@ class Bidder:
                 task_id=h.task_id, state=TaskState.COMPLETED, station=h.station, robot=self.id, round=h.round
             )
             self.node.publish(keys.TASK_STATUS, status)
+            self.unconfirmed[h.task_id] = (h.station, progress)
             self.completed.append(h.task_id)
             self.log(f"completed {h.task_id}")
             self.holding = None
