@@ -257,6 +257,9 @@ class Auctioneer:
         if entry is None or parsed[1] != ack.round:
             self.counters.stale_acks += 1
             return
+        if entry.terminal:  # a repeated acknowledgement arriving after the end
+            self.counters.stale_acks += 1
+            return
         rnd = self.rounds.get(entry.id)
         if rnd is not None and rnd.round == ack.round and rnd.candidate == ack.robot and not rnd.collecting:
             if ack.accept:
@@ -423,7 +426,8 @@ class Auctioneer:
     def _assigned(self, entry: TaskEntry, rnd: Round, robot: str) -> None:
         del self.rounds[entry.id]
         entry.robot, entry.awarding, entry.no_bid_rounds = robot, False, 0
-        self._change(entry, TaskState.ASSIGNED, f"{robot} accepted round {rnd.round} (BID {rnd.value:.4g})")
+        how = f"(BID {rnd.value:.4g})" if rnd.ranking else "(award resumed after a restart)"
+        self._change(entry, TaskState.ASSIGNED, f"{robot} accepted round {rnd.round} {how}")
 
     def _no_bid(self, entry: TaskEntry, rnd: Round) -> None:
         del self.rounds[entry.id]
@@ -494,6 +498,9 @@ class Auctioneer:
         adopted only while the task is between holders and nobody is being awarded; otherwise the robot
         gets the authoritative status and drops it.
         """
+        if entry.terminal:
+            self._stale(entry)
+            return
         rnd = self.rounds.get(entry.id)
         if rnd is not None and rnd.candidate == robot and rnd.round == round_ and not rnd.collecting:
             # It accepted and got to work, but the acknowledgement was lost: the report is the acceptance.

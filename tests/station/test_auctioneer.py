@@ -231,3 +231,16 @@ def test_restart_resumes_an_award_in_flight_and_reopens_a_collecting_round():
     assert [x.msg.auction_id for x in of(effects, Announce)] == ["s1-0002/r2"]
     b.ack(ack("s1-0001", 1, "r1"))
     assert b.tasks["s1-0001"].state == TaskState.ASSIGNED
+
+
+def test_a_finished_task_stays_finished_whatever_arrives_late():
+    a = auctioneer(("r1",))
+    a.submitted(entry(1))
+    a.bid(bid("s1-0001", 1, "r1", 1.0))
+    a.ack(ack("s1-0001", 1, "r1"))
+    a.progress(TaskProgress(task_id="s1-0001", robot="r1", round=1, state=TaskState.COMPLETED))
+    a.take()
+    a.ack(ack("s1-0001", 1, "r1"))  # a duplicate of an acknowledgement
+    a.progress(TaskProgress(task_id="s1-0001", robot="r1", round=1, state=TaskState.UNDERWAY))
+    a.robot_lost("r1")
+    assert a.tasks["s1-0001"].state == TaskState.COMPLETED and not of(a.take(), Changed)

@@ -223,8 +223,12 @@ def main() -> None:
     p.add_argument("--value", type=float, default=1.0)
     p.add_argument("--step", type=float, default=0.2, help="simulated seconds per sub-task")
     p.add_argument("--lease-ms", type=int, default=None)
+    p.add_argument("--swarm", type=int, default=0, help="run N bidders ROBOT01..ROBOTN, BIDs seeded from the id")
     args = p.parse_args()
     settings = TransportSettings(mode="client", connect=[args.endpoint], lease_ms=args.lease_ms)
+    if args.swarm:
+        swarm(settings, args)
+        return
     node = Node(settings, args.fleet, "robot", args.robot)
     bidder = Bidder(node, value=args.value, step_s=args.step, log=lambda line: print(line, flush=True))
     signal.signal(signal.SIGTERM, lambda *_: bidder._stop.set())
@@ -233,6 +237,24 @@ def main() -> None:
         bidder.run()
     finally:
         node.close()
+
+
+def swarm(settings: TransportSettings, args: argparse.Namespace) -> None:
+    """Many bidders in one process, each with its own session and thread (for benchmarks)."""
+    import random
+
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    bidders = []
+    for i in range(1, args.swarm + 1):
+        robot = f"{args.robot}{i:02d}"
+        value = round(random.Random(robot).uniform(1, 100), 3)
+        bidders.append(Bidder(Node(settings, args.fleet, "robot", robot), value=value, step_s=args.step).start())
+    print(f"swarm of {len(bidders)} ready", flush=True)
+    stop.wait()
+    for b in bidders:
+        b.stop()
+        b.node.close()
 
 
 if __name__ == "__main__":
