@@ -57,9 +57,11 @@ def pct(values: list[float], q: float) -> float:
 
 
 def clock_thread(node: Node, stop: threading.Event) -> threading.Thread:
+    """The world's clock at 20 Hz, real time (the station decides on events, not on ticks)."""
+
     def run() -> None:
         step = 0
-        while not stop.wait(0.01):
+        while not stop.wait(0.05):
             step += 1
             node.publish(keys.CLOCK, Clock(t=step * 0.05, step=step, dt=0.05))
 
@@ -153,7 +155,7 @@ def main() -> None:
                         deadline = 0
                     elif t_ann is None:
                         t_ann = now
-            time.sleep(0.02)  # let the winner start, as a robot would
+            time.sleep(0.05)  # let the winner get going, as a robot would
         rtt = measure_rtt(endpoint, 200)
         result = {
             "bench": "auction",

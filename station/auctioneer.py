@@ -156,6 +156,10 @@ class Auctioneer:
         self.station = station
         self.config = config or AuctionConfig()
         self.tasks: dict[str, TaskEntry] = {e.id: e for e in entries}
+        #: robot -> id of the task of ours it holds: an index, kept by ``_change``.
+        self._held_by: dict[str, str] = {e.robot: e.id for e in self.tasks.values() if e.held and e.robot}
+        #: Ids of the queued tasks: another index kept by ``_change``, so a bid costs no scan of all tasks.
+        self._queued: set[str] = {e.id for e in self.tasks.values() if e.state == TaskState.QUEUED}
         self.rounds: dict[str, Round] = {}
         self.alive: set[str] = set()
         #: Robots that another station, or the robot itself, reports as holding a task:
@@ -181,7 +185,9 @@ class Auctioneer:
         return self.now if self.now is not None else 0.0
 
     def holder_of(self, robot: str) -> TaskEntry | None:
-        return next((e for e in self.tasks.values() if e.held and e.robot == robot), None)
+        """The task of ours that ``robot`` holds, if any."""
+        task_id = self._held_by.get(robot)
+        return self.tasks[task_id] if task_id is not None else None
 
     def is_busy(self, robot: str) -> bool:
         if self.holder_of(robot) is not None:
@@ -190,7 +196,8 @@ class Auctioneer:
         return heard is not None and self.t - heard[1] <= self.config.busy_ttl_s
 
     def queued(self) -> int:
-        return sum(1 for e in self.tasks.values() if e.state in (TaskState.QUEUED, TaskState.AUCTIONING))
+        """Tasks waiting for a robot: queued, or in an open round."""
+        return len(self._queued) + len(self.rounds)
 
     # Events ------------------------------------------------------------------------------------------
     def clock(self, t: float) -> None:
@@ -203,6 +210,8 @@ class Auctioneer:
     def submitted(self, entry: TaskEntry) -> None:
         """A task the store has just committed."""
         self.tasks[entry.id] = entry
+        if entry.state == TaskState.QUEUED:
+            self._queued.add(entry.id)
         self._pump()
 
     def robot_alive(self, robot: str) -> None:
@@ -337,8 +346,10 @@ class Auctioneer:
         self._announce_due()
 
     def _announce_due(self) -> None:
+        if not self._queued or len(self.rounds) >= self.config.max_parallel:
+            return
         due = sorted(
-            (e for e in self.tasks.values() if e.state == TaskState.QUEUED and e.not_before <= self.now),
+            (e for e in map(self.tasks.get, self._queued) if e.not_before <= self.now),
             key=lambda e: (-e.priority, e.seq),
         )
         for entry in due:
@@ -545,6 +556,14 @@ class Auctioneer:
 
     def _change(self, entry: TaskEntry, state: TaskState, reason: str) -> None:
         entry.state, entry.reason, entry.updated = state, reason, self.t
+        for robot in [r for r, t in self._held_by.items() if t == entry.id and (r != entry.robot or not entry.held)]:
+            del self._held_by[robot]
+        if entry.held and entry.robot:
+            self._held_by[entry.robot] = entry.id
+        if state == TaskState.QUEUED:
+            self._queued.add(entry.id)
+        else:
+            self._queued.discard(entry.id)
         self._out.append(Changed(entry, reason, entry.status(self.station, self.t)))
 
     # Restart -----------------------------------------------------------------------------------------

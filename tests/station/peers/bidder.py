@@ -240,20 +240,32 @@ def main() -> None:
 
 
 def swarm(settings: TransportSettings, args: argparse.Namespace) -> None:
-    """Many bidders in one process, each with its own session and thread (for benchmarks)."""
+    """Many bidders in one process, each with its own session, served by one loop (for benchmarks).
+
+    One loop rather than a thread per bidder: Python threads would queue for the GIL, and the spread
+    of the bids would measure that instead of the station.
+    """
     import random
 
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    wakeup = threading.Event()
     bidders = []
     for i in range(1, args.swarm + 1):
         robot = f"{args.robot}{i:02d}"
+        node = Node(settings, args.fleet, "robot", robot)
+        node.inbox._wakeup = wakeup  # every inbox wakes the one loop
         value = round(random.Random(robot).uniform(1, 100), 3)
-        bidders.append(Bidder(Node(settings, args.fleet, "robot", robot), value=value, step_s=args.step).start())
+        bidders.append(Bidder(node, value=value, step_s=args.step))
     print(f"swarm of {len(bidders)} ready", flush=True)
-    stop.wait()
+    while not stop.is_set():
+        wakeup.wait(0.05)
+        wakeup.clear()
+        for b in bidders:
+            for item in b.node.inbox.drain():
+                if isinstance(item, Envelope):
+                    b.handle(item)
     for b in bidders:
-        b.stop()
         b.node.close()
 
 
