@@ -199,6 +199,10 @@ class Keys:
             raise KeyGrammarError(
                 f"key {key!r}: topic {name!r} expects {'one subject' if topic.subject else 'no subject'}"
             )
+        # A speaker or subject btfleet could never have built is refused ("*" stays: a query may ask many).
+        for kind, value in ((f"{role} id", speaker), (f"{topic.subject} id", rest[0] if rest else "x")):
+            if value != "*" and not _NAME.match(value):
+                raise KeyGrammarError(f"key {key!r}: invalid {kind} {value[:80]!r}")
         return KeyParts(self.fleet, role, speaker, topic, rest[0] if rest else None)
 
 

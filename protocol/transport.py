@@ -30,6 +30,8 @@ log = logging.getLogger("btfleet.transport")
 
 DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
 MODES = ("client", "peer", "router")
+#: Log the first this-many rejections of each kind, then every hundredth.
+LOG_FIRST = 10
 
 
 class TransportError(RuntimeError):
@@ -216,8 +218,13 @@ class Inbox:
             return Envelope(key, parts, decode(payload, parts.topic.type, key), query)
         except (ProtocolError, KeyGrammarError) as exc:
             kind = type(exc).__name__
-            self.rejected[f"{key.split('/')[4] if key.count('/') >= 4 else key}: {kind}"] += 1
-            log.warning("%s dropped a message: %s", self.name or "inbox", exc)
+            where = f"{key.split('/')[4] if key.count('/') >= 4 else key}: {kind}"
+            self.rejected[where] += 1
+            n = self.rejected[where]
+            # Every one is counted; the first few of each kind are logged, then every hundredth, so a
+            # flood of bad input cannot flood the log.
+            if n <= LOG_FIRST or n % 100 == 0:
+                log.warning("%s dropped a message (%d %s so far): %s", self.name or "inbox", n, where, exc)
             if query is not None:
                 _reply_error(query, str(exc))
             return None

@@ -139,6 +139,8 @@ class Counters:
     stale_reports: int = 0
     declines: int = 0
     no_ack: int = 0
+    #: Robots' reports on tasks this station does not have.
+    unknown_reports: int = 0
 
 
 def parse_round(auction_id: str) -> tuple[str, int] | None:
@@ -473,6 +475,7 @@ class Auctioneer:
     ) -> None:
         entry = self.tasks.get(task_id)
         if entry is None:
+            self.counters.unknown_reports += 1
             return
         if entry.terminal:  # a repeated final report, or a ghost: either way the record answers
             self._stale(entry)

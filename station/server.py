@@ -51,6 +51,20 @@ from .records import Event, TaskEntry
 from .store import Store
 
 log = logging.getLogger("btfleet.station")
+#: Log the first this-many refusals of each kind, then every hundredth.
+LOG_FIRST = 10
+#: The field of each message a robot or station sends that names its sender: it must be the key's speaker.
+SENDER_FIELD = {
+    ("robot", "bid"): "robot",
+    ("robot", "ack"): "robot",
+    ("robot", "progress"): "robot",
+    ("robot", "dock_request"): "robot",
+    ("robot", "help"): "robot",
+    ("robot", "info"): "robot",
+    ("robot", "task_status"): "robot",
+    ("robot", "announce"): "auctioneer",
+    ("station", "task_status"): "station",
+}
 
 
 @dataclass
@@ -89,6 +103,8 @@ class StationServer:
         self._last_info: tuple | None = None
         self._info_at = -1e18
         self._status_at = 0.0
+        #: Inputs refused after decoding (impersonation, wrong station), by "<topic>: <reason>".
+        self.refused: collections.Counter[str] = collections.Counter()
         self._declare()
         self._recover()
 
@@ -178,6 +194,10 @@ class StationServer:
         msg, parts = item.msg, item.parts
         topic = parts.topic
         a = self.auction
+        problem = self._sender_problem(item)
+        if problem:
+            self._refuse(topic.name, *problem)
+            return
         if topic is keys.CLOCK:
             self._tick(msg)
         elif topic is keys.SUBMIT:
@@ -208,6 +228,38 @@ class StationServer:
             self._dock_answers(self.docks.request(msg, a.t))
         elif topic is keys.WORLD_EVENT and msg.kind == WorldEventKind.UNDOCKED:
             self._undocked(msg.robot)
+
+    def _sender_problem(self, item: Envelope) -> tuple[str, str] | None:
+        """(kind, text) when a message claims a sender other than its key's speaker, or is for another station."""
+        msg, parts = item.msg, item.parts
+        field_name = SENDER_FIELD.get((parts.role, parts.topic.name))
+        claimed = getattr(msg, field_name, None) if field_name else None
+        if field_name and claimed is not None and claimed != parts.speaker:
+            return "impersonation", f"{parts.role} {parts.speaker!r} sent a {type(msg).__name__} as {claimed!r}"
+        if parts.topic is keys.DOCK_REQUEST and msg.station != self.cfg.id:
+            return "wrong station", f"dock request for station {msg.station!r} sent to {self.cfg.id}"
+        return None
+
+    def _refuse(self, topic: str, kind: str, text: str) -> None:
+        where = f"{topic}: {kind}"
+        self.refused[where] += 1
+        n = self.refused[where]
+        if n <= LOG_FIRST or n % 100 == 0:
+            log.warning("refused %s (%d %s so far)", text, n, where)
+
+    def rejected(self) -> dict[str, int]:
+        """Every input refused so far, by "<topic>: <reason>": undecodable, impersonating, stale or unknown."""
+        c = self.auction.counters
+        out = {**self.node.inbox.rejected, **self.refused}
+        for name, count in (
+            ("bid: late or unknown round", c.late_bids),
+            ("ack: stale or unknown round", c.stale_acks),
+            ("progress: stale report", c.stale_reports),
+            ("progress: unknown task", c.unknown_reports),
+        ):
+            if count:
+                out[name] = count
+        return out
 
     def _undocked(self, robot: str | None) -> None:
         if robot and self.docks.dock_of(robot) is not None:
@@ -366,7 +418,7 @@ class StationServer:
         self._publish_info(t)
 
     def _publish_info(self, t: float) -> None:
-        info = (self.docks.free, self.auction.queued())
+        info = (self.docks.free, self.auction.queued(), sum(self.rejected().values()))
         if self.clock is None and self._last_info is not None:
             return
         if info == self._last_info and t - self._info_at < self.cfg.info_period_s:
@@ -379,6 +431,7 @@ class StationServer:
             docks_free=self.docks.free,
             queued_tasks=info[1],
             t=t,
+            rejected=dict(sorted(self.rejected().items())[:256]),
         )
         self.node.publish(keys.STATION_INFO, msg)
 

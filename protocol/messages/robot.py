@@ -124,3 +124,5 @@ class RobotInfo(Message, kw_only=True):
     cid_rows: Count = 0
     cid_trained_at: SimTime | None = None
     t: SimTime = 0.0
+    #: Inputs the robot refused since it started, by "<topic>: <reason>" (malformed, impersonation, ...).
+    rejected: Annotated[dict[str, Count], msgspec.Meta(max_length=256)] = {}

@@ -19,6 +19,8 @@ class StationInfo(Message, kw_only=True):
     docks_free: Annotated[int, msgspec.Meta(ge=0, le=1000)]
     queued_tasks: Count = 0
     t: SimTime = 0.0
+    #: Inputs the station refused since it started, by "<topic>: <reason>" (malformed, impersonation, ...).
+    rejected: Annotated[dict[str, Count], msgspec.Meta(max_length=256)] = {}
 
 
 class DockAction(enum.StrEnum):

@@ -1,0 +1,142 @@
+"""Fuzzing a running btfleet process over real Zenoh: find its inputs, send it bad payloads, read its counters.
+
+``discover`` finds every key a process listens on by asking Zenoh, for each topic of
+``protocol.keys.TOPICS`` and each role that speaks it, whether a publisher (or a querier, for
+queryables) on that key has a matching subscriber (queryable). So a subscriber a process adds later is
+fuzzed without anyone editing a list.
+
+``Fuzzer.send`` puts a batch of payloads on one key (blocking congestion control, so none is dropped on
+the way), or asks a queryable with each and collects the answers.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+
+import zenoh
+
+from protocol.codec import ProtocolError, decode
+from protocol.keys import TOPICS, WORLD_ID, Keys, Topic
+from protocol.messages import ErrorReply
+
+#: The speaker id the fuzzer claims on keys of robots, stations and clients.
+SPEAKER = "fz1"
+
+
+@dataclass(frozen=True)
+class Target:
+    """One input of a process: a key it subscribes to, or a queryable it serves."""
+
+    key: str
+    topic: Topic
+    role: str
+    speaker: str
+    query: bool
+
+    @property
+    def name(self) -> str:
+        return f"{self.role}/{self.topic.name}" + ("?" if self.query else "")
+
+
+def candidates(keys: Keys, target_role: str, target_id: str) -> list[Target]:
+    """Every key of the fleet a process (``target_role``/``target_id``) could possibly listen on."""
+    out = []
+    for topic in TOPICS:
+        for role in topic.roles:
+            if topic.reply is not None:
+                if role == target_role:
+                    out.append(Target(keys.key(topic, target_id, None, role), topic, role, target_id, True))
+                continue
+            speaker = WORLD_ID if role == "world" else SPEAKER
+            subject = target_id if topic.subject else None
+            out.append(Target(keys.key(topic, speaker, subject, role), topic, role, speaker, False))
+    return out
+
+
+def discover(session: zenoh.Session, keys: Keys, target_role: str, target_id: str, settle: float = 0.3) -> list[Target]:
+    """The candidates that have a matching subscriber or queryable (only the target may be connected)."""
+    cands = candidates(keys, target_role, target_id)
+    handles = [
+        session.declare_querier(c.key) if c.query else session.declare_publisher(c.key) for c in cands
+    ]  # fmt: skip
+    deadline = time.monotonic() + 10
+    found: list[Target] = []
+    previous = None
+    while time.monotonic() < deadline:  # declarations arrive over a while: wait until the set is stable
+        time.sleep(settle)
+        found = [c for c, h in zip(cands, handles, strict=True) if h.matching_status.matching]
+        if found and found == previous:
+            break
+        previous = found
+    for h in handles:
+        h.undeclare()
+    return found
+
+
+class Fuzzer:
+    """Sends payloads to one process's inputs from its own client session."""
+
+    def __init__(self, session: zenoh.Session) -> None:
+        self.session = session
+        self.sent = 0
+        self._publishers: dict[str, zenoh.Publisher] = {}
+
+    def send(self, target: Target, payloads: list[bytes], query_timeout: float = 5.0) -> list[str]:
+        """Put (or query with) every payload; for queries, return the problems with the answers."""
+        if not target.query:
+            pub = self._publishers.get(target.key)
+            if pub is None:
+                pub = self._publishers[target.key] = self.session.declare_publisher(
+                    target.key, congestion_control=zenoh.CongestionControl.BLOCK
+                )
+            for p in payloads:
+                pub.put(p)
+            self.sent += len(payloads)
+            return []
+        problems = []
+        for p in payloads:
+            answers = list(self.session.get(target.key, payload=p, timeout=query_timeout))
+            self.sent += 1
+            problem = _refusal_problem(answers, target)
+            if problem:
+                problems.append(problem)
+        return problems
+
+    def close(self) -> None:
+        for pub in self._publishers.values():
+            pub.undeclare()
+        self._publishers.clear()
+
+
+def _refusal_problem(answers: list, target: Target) -> str | None:
+    """None when the queryable refused a bad request with an ErrorReply naming why."""
+    if len(answers) != 1:
+        return f"{target.name}: {len(answers)} answers to a bad request"
+    reply = answers[0]
+    if reply.ok is None:
+        return f"{target.name}: query error {reply.err.payload.to_string()}"
+    data = reply.ok.payload.to_bytes()
+    try:
+        err = decode(data, ErrorReply)
+    except ProtocolError:
+        return f"{target.name}: a bad request was answered with a {target.topic.reply.__name__}"
+    return None if err.error else f"{target.name}: an ErrorReply without a reason"
+
+
+def rss_kb(pid: int) -> int:
+    """The resident set size of a process, in KiB (Linux)."""
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    raise RuntimeError(f"no VmRSS for {pid}")
+
+
+def per_key(default: int, long_run: int = 10_000) -> int:
+    """Inputs per key: ``default`` in CI, ``long_run`` with ``BTFLEET_FUZZ_LONG=1`` (or a number)."""
+    value = os.environ.get("BTFLEET_FUZZ_LONG", "")
+    if not value or value == "0":
+        return default
+    return long_run if value.lower() in ("1", "true", "yes") else int(value)

@@ -1,0 +1,108 @@
+"""Fuzzing the world: every key it listens on and both its queryables get bad payloads over real Zenoh.
+
+The inputs are found by asking Zenoh which keys the running world subscribes to (``fuzzer.discover``).
+Each bad payload must be refused, counted and announced as a REJECTED event; queryables answer each
+with an ErrorReply. The world must stay alive, keep serving a real robot afterwards, and its memory must
+not keep growing from the first half of the inputs to the second.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from protocol import keys
+from protocol.keys import Keys
+from protocol.messages import OccupancyGrid, VelocityCommand, WorldEventKind
+from tests.conftest import btfleet_cmd, wait_for
+from tests.reliability.fuzzer import SPEAKER, Fuzzer, discover, per_key, rss_kb
+from tests.reliability.payloads import bad_payloads, impostors
+from tests.world.client import WorldClient
+from tests.world.conftest import ARENA
+
+N = per_key(300)
+#: What the world's one ``robot/*/*`` subscriber passes on to its inbox; the rest it drops unread.
+READ = {"robot/cmd_vel", "robot/step_done", "station/step_done", "world/map?", "world/register?"}
+#: RSS growth allowed from the middle of the run to its end (KiB): caches settle, a leak would not.
+RSS_SLACK_KB = 8_000 if N <= 1000 else 12_000
+
+
+class Rejections:
+    """Counts the world's REJECTED events."""
+
+    def __init__(self, make_node) -> None:
+        self.node = make_node("client", "watch")
+        self.node.subscribe(self.node.keys.key(keys.WORLD_EVENT, keys.WORLD_ID))
+        self.count = 0
+        self.details: list[str] = []
+
+    def poll(self) -> int:
+        for env in self.node.inbox.drain():
+            if getattr(env, "msg", None) is not None and env.msg.kind == WorldEventKind.REJECTED:
+                self.count += 1
+                if len(self.details) < 50:
+                    self.details.append(env.msg.detail)
+        return self.count
+
+    def wait(self, n: int, what: str) -> None:
+        wait_for(lambda: self.poll() >= n, timeout=30, interval=0.05, what=what)
+        assert self.poll() == n, f"{what}: {self.count} rejections, expected {n}"
+
+
+@pytest.mark.e2e
+def test_world_refuses_every_bad_input_and_keeps_serving(procs, router_endpoint, fleet, raw_session, make_node):
+    world = procs(
+        btfleet_cmd("world", "--fleet", fleet, "--connect", router_endpoint, "--map", str(ARENA), "--speed", "4"),
+        "world",
+    )
+    world.wait_line("world ready")
+    targets = discover(raw_session, Keys(fleet), "world", keys.WORLD_ID)
+    names = {t.name for t in targets}
+    assert names >= READ, f"discovered {sorted(names)}"
+    rejections = Rejections(make_node)
+    fuzz = Fuzzer(raw_session)
+    corpus = {}
+    for i, t in enumerate(targets):
+        bad = [p for _, p in bad_payloads(t.topic.type, N, seed=i)]
+        if t.topic is keys.CMD_VEL:  # valid commands for another robot than the key's speaker
+            bad += [p for _, p in impostors(VelocityCommand, "robot", SPEAKER, N // 4, seed=i)]
+        corpus[t] = bad
+    expected, rss = 0, []
+    for half in (0, 1):
+        for t, bad in corpus.items():
+            batch = bad[half::2]
+            problems = fuzz.send(t, batch)
+            assert not problems, problems[:5]
+            if t.name in READ:
+                expected += len(batch)
+                rejections.wait(expected, f"the world to reject {len(batch)} bad inputs on {t.name}")
+            assert world.alive(), world.stderr()[-3000:]
+        rss.append(rss_kb(world.pid))
+    rejections.poll()
+    assert rejections.count == expected
+    assert any("undecodable message" in d for d in rejections.details)
+    assert rss[1] - rss[0] < RSS_SLACK_KB, f"world RSS grew {rss[0]} -> {rss[1]} KiB over the second half"
+
+    # Still serving: a real robot registers, gets the map and drives.
+    robot = WorldClient(router_endpoint, fleet, "probe1")
+    try:
+        assert robot.register().accepted
+        assert isinstance(robot.get_map(), OccupancyGrid)
+
+        def moving():
+            robot.command(0.3, 0.0)
+            robot.poll(0.05)
+            return any(s.velocity.v > 0.1 for s in robot.states.values())
+
+        wait_for(moving, timeout=15, interval=0.01, what="the probe robot to move after the fuzzing")
+    finally:
+        robot.close()
+    rejections.poll()
+    assert rejections.count == expected, "a valid command was rejected"
+    assert world.stop() == 0
+    metrics = next(line for line in world.stdout().splitlines() if line.startswith("world metrics"))
+    assert f'"rejected_commands":{expected}' in metrics
+    assert "Traceback" not in world.stderr()
+    print(f"world fuzz: {sum(map(len, corpus.values()))} inputs on {len(corpus)} keys, RSS {rss} KiB")
+    assert not math.isnan(rss[1])
