@@ -37,11 +37,15 @@ def station(
     ] = None,
     bid_window: Annotated[float, typer.Option("--bid-window", help="Longest bid window (sim s).")] = 2.0,
     award_retry: Annotated[float, typer.Option("--award-retry", help="Re-send an award after (sim s).")] = 0.5,
-    award_attempts: Annotated[int, typer.Option("--award-attempts", help="Awards sent before the next bidder.")] = 10,
+    award_attempts: Annotated[
+        int, typer.Option("--award-attempts", help="Awards sent before the next bidder.", min=1, max=1000)
+    ] = 10,
     backoff_base: Annotated[float, typer.Option("--backoff-base", help="First back-off after no bid (sim s).")] = 1.0,
     backoff_max: Annotated[float, typer.Option("--backoff-max", help="Longest back-off (sim s).")] = 30.0,
-    max_parallel: Annotated[int, typer.Option("--max-parallel", help="Auction rounds at once.")] = 8,
-    max_rounds: Annotated[int, typer.Option("--max-rounds", help="Fail a task after N rounds (0: never).")] = 0,
+    max_parallel: Annotated[int, typer.Option("--max-parallel", help="Auction rounds at once.", min=1, max=10000)] = 8,
+    max_rounds: Annotated[
+        int, typer.Option("--max-rounds", help="Fail a task after N rounds (0: never).", min=0, max=1_000_000)
+    ] = 0,
     sync: Annotated[str, typer.Option("--sync", help="SQLite synchronous mode: FULL or NORMAL.")] = "FULL",
     lease_ms: Annotated[int | None, typer.Option("--lease-ms", help="Zenoh transport lease (ms).")] = None,
     fleet: options.Fleet = "default",
@@ -72,6 +76,12 @@ def station(
             raise ValueError
     except ValueError as exc:
         _fail(str(exc) if "station id" in str(exc) else f"--pose {pose!r} is not X,Y[,THETA]")
+    problem = _pose_problem(parts) or _timing_problem(
+        {"--bid-window": bid_window, "--award-retry": award_retry, "--backoff-base": backoff_base},
+        backoff_max,
+    )
+    if problem:
+        _fail(problem, 2)
     try:
         cfg = StationConfig(
             fleet=fleet,
@@ -291,6 +301,27 @@ def help_list(
 
 
 # Helpers ------------------------------------------------------------------------------------------------
+def _pose_problem(parts: list[float]) -> str | None:
+    """Why a station pose cannot go on the wire (receivers refuse NaN and absurd coordinates), or None."""
+    import math
+
+    if not all(math.isfinite(v) for v in parts) or max(abs(v) for v in parts[:2]) > 1e6 or abs(parts[-1]) > 1e3:
+        return f"--pose {','.join(f'{v:g}' for v in parts)}: coordinates must be finite, within ±1e6 m"
+    return None
+
+
+def _timing_problem(seconds: dict[str, float], backoff_max: float) -> str | None:
+    """Why an auction timing option is absurd (negative, zero, NaN, over a day), or None."""
+    import math
+
+    for name, value in {**seconds, "--backoff-max": backoff_max}.items():
+        if not (math.isfinite(value) and 0 < value <= 86400):
+            return f"{name} {value:g}: must be a number of simulated seconds in (0, 86400]"
+    if backoff_max < seconds["--backoff-base"]:
+        return f"--backoff-max {backoff_max:g} is shorter than --backoff-base {seconds['--backoff-base']:g}"
+    return None
+
+
 def _client(fleet, connect, listen, mode):
     import os
 

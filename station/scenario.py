@@ -35,6 +35,8 @@ def load_tasks(path: Path) -> list[TaskSubmission]:
         data = tomllib.loads(Path(path).read_text())
     except (OSError, tomllib.TOMLDecodeError) as exc:
         raise ScenarioError(f"cannot read task file {path}: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"task file {path} is not UTF-8 text: {exc.reason} at byte {exc.start}") from None
     tables = data.get("task", [])
     if not isinstance(tables, list):
         raise ScenarioError(f"{path}: 'task' must be an array of tables ([[task]])")

@@ -17,6 +17,20 @@ class MapError(ValueError):
     """A map file that cannot be used, with the file and the reason."""
 
 
+#: Most pixels an image may have (the native TOML maps' limit): 5000 x 5000 cells at 5 cm is 250 m square.
+#: Checked from the header, before any pixel is read or inflated, so a 20,000 x 20,000 image (or a small
+#: PNG that inflates to one) is refused instead of exhausting memory.
+MAX_PIXELS = 25_000_000
+
+
+def _check_size(path: Path, width: int, height: int) -> None:
+    if width * height > MAX_PIXELS:
+        raise MapError(
+            f"{path}: image of {width}x{height} pixels is too large (at most {MAX_PIXELS:,} pixels); "
+            "crop it or use a coarser resolution"
+        )
+
+
 def read_image(path: Path) -> np.ndarray:
     data = _read_bytes(path)
     if data[:8] == b"\x89PNG\r\n\x1a\n":
@@ -61,6 +75,7 @@ def _read_pgm(data: bytes, path: Path) -> np.ndarray:
         raise MapError(f"{path}: bad PGM header (expected magic, width, height, maxval)") from None
     if width < 1 or height < 1 or not 1 <= maxval <= 65535:
         raise MapError(f"{path}: bad PGM size {width}x{height} or maxval {maxval}")
+    _check_size(path, width, height)
     count = width * height
     if magic == b"P5":
         dtype = np.dtype(">u2") if maxval > 255 else np.dtype(np.uint8)
@@ -103,13 +118,16 @@ def _read_png(data: bytes, path: Path) -> np.ndarray:
         raise MapError(f"{path}: unsupported PNG colour type {color} / bit depth {depth}")
     if interlace:
         raise MapError(f"{path}: interlaced PNG is not supported; save it without interlacing")
-    try:
-        raw = zlib.decompress(b"".join(idat))
-    except zlib.error as exc:
-        raise MapError(f"{path}: corrupt PNG data: {exc}") from None
+    if width < 1 or height < 1:
+        raise MapError(f"{path}: bad PNG size {width}x{height}")
+    _check_size(path, width, height)
     channels = _PNG_CHANNELS[color]
     bits_per_pixel = channels * depth
     stride = (width * bits_per_pixel + 7) // 8
+    try:  # never inflate more than the header's size needs
+        raw = zlib.decompressobj().decompress(b"".join(idat), height * (stride + 1))
+    except zlib.error as exc:
+        raise MapError(f"{path}: corrupt PNG data: {exc}") from None
     if len(raw) < height * (stride + 1):
         raise MapError(f"{path}: PNG pixel data is truncated")
     rows = _unfilter(raw, height, stride, max(1, bits_per_pixel // 8), path)

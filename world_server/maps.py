@@ -144,6 +144,8 @@ def load_ros_map(path: str | Path) -> WorldMap:
         meta = parse_simple_yaml(path.read_text(), str(path))
     except OSError as exc:
         raise MapError(f"{path}: cannot read map YAML: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise MapError(f"{path}: not UTF-8 text: {exc.reason} at byte {exc.start}") from None
     missing = [k for k in ("image", "resolution", "origin") if k not in meta]
     if missing:
         raise MapError(f"{path}: missing key(s) {', '.join(missing)}")
@@ -214,6 +216,8 @@ def load_toml_map(path: str | Path) -> WorldMap:
         doc = tomllib.loads(path.read_text())
     except OSError as exc:
         raise MapError(f"{path}: cannot read map: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise MapError(f"{path}: not UTF-8 text: {exc.reason} at byte {exc.start}") from None
     except tomllib.TOMLDecodeError as exc:
         raise MapError(f"{path}: not valid TOML: {exc}") from None
     try:

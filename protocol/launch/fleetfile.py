@@ -41,9 +41,13 @@ from .spec import RESTART_POLICIES, Plan, ProcessSpec, Ready, RestartPolicy
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
 _VAR = re.compile(r"\$(?:\$|\{([A-Za-z_][A-Za-z0-9_]*)(?::-([^}]*))?\})")
 _PLACEHOLDERS = ("{instance}", "{name}", "{fleet}")
-NonNegInt = Annotated[int, msgspec.Meta(ge=0)]
-Positive = Annotated[float, msgspec.Meta(gt=0)]
-NonNeg = Annotated[float, msgspec.Meta(ge=0)]
+#: Absurd values are refused: at most this many instances of one table, and durations of at most a day.
+MAX_INSTANCES = 1000
+DAY_S = 86400.0
+NonNegInt = Annotated[int, msgspec.Meta(ge=0, le=1_000_000)]
+InstanceCount = Annotated[int, msgspec.Meta(ge=0, le=MAX_INSTANCES)]
+Positive = Annotated[float, msgspec.Meta(gt=0, le=DAY_S)]
+NonNeg = Annotated[float, msgspec.Meta(ge=0, le=DAY_S)]
 
 
 class FleetFileError(ValueError):
@@ -59,7 +63,7 @@ class _Ready(msgspec.Struct, forbid_unknown_fields=True):
 class _Process(msgspec.Struct, forbid_unknown_fields=True):
     command: str | list[str]
     group: str | None = None
-    instances: NonNegInt | list[str] | None = None
+    instances: InstanceCount | Annotated[list[str], msgspec.Meta(max_length=MAX_INSTANCES)] | None = None
     env: dict[str, str] = {}
     cwd: str | None = None
     log: str | None = None

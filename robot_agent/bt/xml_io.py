@@ -27,6 +27,9 @@ from .ports import INOUT, INPUT, OUTPUT, Port, blackboard_key, type_from_cpp
 from .registry import KINDS, NodeModel, Registry, canonical_id
 
 EXPLICIT_TAGS = frozenset(KINDS)
+#: Deepest element nesting a tree file may have: deeper ones are absurd, and would exhaust the recursion of
+#: the reader, the checker and the builder.
+MAX_DEPTH = 200
 _PORT_TAGS = {"input_port": INPUT, "output_port": OUTPUT, "inout_port": INOUT}
 
 
@@ -47,6 +50,9 @@ def parse_xml(text: str, file: str) -> Elem:
     top: list[Elem] = []
 
     def start(tag, attrs):
+        if len(stack) >= MAX_DEPTH:
+            line = parser.CurrentLineNumber
+            raise TreeFileError([Problem(file, line, f"elements nested deeper than {MAX_DEPTH} levels")])
         elem = Elem(tag, dict(attrs), parser.CurrentLineNumber)
         (stack[-1].children if stack else top).append(elem)
         stack.append(elem)
@@ -153,6 +159,10 @@ def _load_file(doc: Document, path: Path, stack: list[Path], where: tuple[str, i
     except OSError as exc:
         file, line = where or (str(path), 0)
         doc.problems.append(Problem(file, line, f"cannot read {str(path)!r}: {exc.strerror or exc}"))
+        return
+    except UnicodeDecodeError as exc:
+        file, line = where or (str(path), 0)
+        doc.problems.append(Problem(file, line, f"{str(path)!r} is not UTF-8 text: {exc.reason} at byte {exc.start}"))
         return
     try:
         root = parse_xml(text, str(path))

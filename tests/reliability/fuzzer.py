@@ -83,8 +83,11 @@ class Fuzzer:
         self.sent = 0
         self._publishers: dict[str, zenoh.Publisher] = {}
 
-    def send(self, target: Target, payloads: list[bytes], query_timeout: float = 5.0) -> list[str]:
-        """Put (or query with) every payload; for queries, return the problems with the answers."""
+    def send(
+        self, target: Target, payloads: list[bytes], query_timeout: float = 5.0, expect_refusal: bool = True
+    ) -> list[str]:
+        """Put (or query with) every payload; for queries, return the problems with the answers
+        (with ``expect_refusal``: every answer must be an ErrorReply; else: there must be one answer)."""
         if not target.query:
             pub = self._publishers.get(target.key)
             if pub is None:
@@ -99,7 +102,7 @@ class Fuzzer:
         for p in payloads:
             answers = list(self.session.get(target.key, payload=p, timeout=query_timeout))
             self.sent += 1
-            problem = _refusal_problem(answers, target)
+            problem = _refusal_problem(answers, target) if expect_refusal else _answer_problem(answers, target)
             if problem:
                 problems.append(problem)
         return problems
@@ -108,6 +111,12 @@ class Fuzzer:
         for pub in self._publishers.values():
             pub.undeclare()
         self._publishers.clear()
+
+
+def _answer_problem(answers: list, target: Target) -> str | None:
+    if len(answers) != 1 or answers[0].ok is None:
+        return f"{target.name}: {len(answers)} answers (or an error) to a valid request"
+    return None
 
 
 def _refusal_problem(answers: list, target: Target) -> str | None:

@@ -12,12 +12,13 @@ from __future__ import annotations
 import pytest
 
 from protocol import keys
+from protocol.codec import encode
 from protocol.keys import Keys
 from protocol.messages import Clock, DockAction, DockRequest, Point, StationInfo, TaskList, TaskQuery, TaskSubmission
 from station.server import SENDER_FIELD
 from tests.conftest import btfleet_cmd, wait_for
 from tests.reliability.fuzzer import SPEAKER, Fuzzer, discover, per_key, rss_kb
-from tests.reliability.payloads import bad_payloads, impostors
+from tests.reliability.payloads import bad_payloads, impostors, valid_messages
 
 N = per_key(300)
 RSS_SLACK_KB = 8_000 if N <= 1000 else 12_000
@@ -101,6 +102,15 @@ def test_station_refuses_every_bad_input_and_keeps_serving(
     assert any(k.endswith(": ProtocolError") for k in reasons) and reasons.get("bid: impersonation")
     assert reasons.get("dock_request: wrong station")
     assert rss[1] - rss[0] < RSS_SLACK_KB, f"station RSS grew {rss[0]} -> {rss[1]} KiB over the second half"
+
+    # Valid messages with random contents (absurd but in-range values) must not break a handler either.
+    for i, t in enumerate(targets):
+        if t.topic is not keys.CLOCK:  # a random clock would only move the station's time
+            fuzz.send(t, [encode(m) for m in valid_messages(t.topic.type, N // 4, seed=i)], expect_refusal=False)
+    watch.tick()
+    wait_for(lambda: watch.poll() and watch.info.t == watch.t, timeout=10, what="a StationInfo after valid inputs")
+    assert station.alive(), station.stderr()[-3000:]
+    expected = watch.rejected()
 
     # Still serving: a valid task is accepted, listed and its clock followed.
     client = make_node("client", "probe")

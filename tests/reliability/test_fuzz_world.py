@@ -13,11 +13,12 @@ import math
 import pytest
 
 from protocol import keys
+from protocol.codec import encode
 from protocol.keys import Keys
 from protocol.messages import OccupancyGrid, VelocityCommand, WorldEventKind
 from tests.conftest import btfleet_cmd, wait_for
 from tests.reliability.fuzzer import SPEAKER, Fuzzer, discover, per_key, rss_kb
-from tests.reliability.payloads import bad_payloads, impostors
+from tests.reliability.payloads import bad_payloads, impostors, valid_messages
 from tests.world.client import WorldClient
 from tests.world.conftest import ARENA
 
@@ -83,6 +84,13 @@ def test_world_refuses_every_bad_input_and_keeps_serving(procs, router_endpoint,
     assert rejections.count == expected
     assert any("undecodable message" in d for d in rejections.details)
     assert rss[1] - rss[0] < RSS_SLACK_KB, f"world RSS grew {rss[0]} -> {rss[1]} KiB over the second half"
+
+    # Valid messages with random contents (absurd but in-range values) must not break a handler either.
+    for i, t in enumerate(targets):
+        fuzz.send(t, [encode(m) for m in valid_messages(t.topic.type, N // 4, seed=i)], expect_refusal=False)
+    wait_for(lambda: rejections.poll() and len(world.stderr()) >= 0, timeout=2, what="the world to settle")
+    assert world.alive(), world.stderr()[-3000:]
+    expected = rejections.poll()
 
     # Still serving: a real robot registers, gets the map and drives.
     robot = WorldClient(router_endpoint, fleet, "probe1")
