@@ -29,6 +29,8 @@ from .messages import Message
 log = logging.getLogger("btfleet.transport")
 
 DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
+#: Where a peer or router session listens when no endpoint is given: loopback only.
+LOOPBACK_LISTEN = {"peer": "tcp/127.0.0.1:0", "router": DEFAULT_ROUTER}
 MODES = ("client", "peer", "router")
 #: Log the first this-many rejections of each kind, then every hundredth.
 LOG_FIRST = 10
@@ -107,6 +109,10 @@ class TransportSettings:
             cfg.insert_json5("connect/endpoints", json.dumps(connect))
         if self.listen:
             cfg.insert_json5("listen/endpoints", json.dumps(self.listen))
+        elif self.mode != "client" and not self.config_file:
+            # Zenoh's own default listens on every interface (tcp/[::]:0, a router on [::]:7447): btfleet
+            # listens on loopback unless told otherwise.
+            cfg.insert_json5("listen/endpoints", json.dumps([LOOPBACK_LISTEN[self.mode]]))
         if self.mode != "client":
             # Peers behind a router hear each other only through gossip.
             cfg.insert_json5("scouting/gossip/enabled", "true")

@@ -2,8 +2,9 @@
 
 With test certificates from ``deploy/certs/make-test-certs.sh``, ``btfleet router --config``
 serves loopback TCP and mutual TLS. A TLS client whose certificate names a fleet member
-publishes awards that reach the fleet; one with any other CA-signed certificate may watch
-but its awards and velocity commands never arrive.
+publishes awards, velocity commands, transfers and help calls that reach the fleet; one with any
+other CA-signed certificate may watch but none of those arrive. A session without a client
+certificate, with one from another CA, or over plain TCP cannot connect to the TLS listener at all.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import pytest
 import zenoh
 
 from protocol import keys
-from protocol.messages import Award, VelocityCommand
+from protocol.messages import Award, HelpCall, HelpReason, Point, Pose, Task, TaskHeader, TaskTransfer, VelocityCommand
 from protocol.transport import Node, TransportError, TransportSettings
 from tests.conftest import REPO, btfleet_cmd, free_port, read_line_with, wait_for
 
@@ -90,6 +91,7 @@ def test_tls_router_lets_members_publish_and_only_lets_others_watch(certs, fleet
     try:
         read_line_with(router, "router ready", timeout=20)
         _check_access(certs, fleet, tcp, tls)
+        _check_unauthenticated(certs, fleet, tls)
     finally:
         router.terminate()
         try:
@@ -116,13 +118,16 @@ def _check_access(certs, fleet: str, tcp: str, tls: str) -> None:
 
         wait_for(member_heard, timeout=15, interval=0.1, what="a member's award to reach the fleet")
         for _ in range(10):
-            visitor.publish(keys.AWARD, award, subject="r2")
-            visitor.publish(keys.CMD_VEL, VelocityCommand(robot="r9", v=1.0, w=0.0))
-            member.publish(keys.CMD_VEL, VelocityCommand(robot="r1", v=0.5, w=0.0))
+            for node, me in ((visitor, "r9"), (member, "r1")):
+                node.publish(keys.AWARD, award, subject="r2")
+                node.publish(keys.CMD_VEL, VelocityCommand(robot=me, v=0.5, w=0.0))
+                node.publish(keys.TRANSFER, _transfer(me), subject="r2")
+                node.publish(keys.HELP, HelpCall(robot=me, pose=Pose(x=1, y=1), reason=HelpReason.BATTERY))
             time.sleep(0.05)
         time.sleep(0.5)
         seen.extend(e.key for e in local.inbox.drain() if hasattr(e, "key"))
-        assert any(k.endswith("/robot/r1/cmd_vel") for k in seen), "members may publish velocity commands"
+        for topic in ("cmd_vel", "transfer/r2", "help"):
+            assert any(k.endswith(f"/robot/r1/{topic}") for k in seen), f"members may publish {topic}"
         assert not [k for k in seen if "/robot/r9/" in k], f"a non-member's messages got through: {seen}"
         # The visitor may still watch: it hears what members say.
         heard = [e.key for e in visitor.inbox.drain() if hasattr(e, "key")]
@@ -130,3 +135,40 @@ def _check_access(certs, fleet: str, tcp: str, tls: str) -> None:
     finally:
         for node in (visitor, member, local):
             node.close()
+
+
+def _transfer(robot: str) -> TaskTransfer:
+    header = TaskHeader(id="s1-0001", auctioneer=robot, start=Point(x=1, y=1), goal=Point(x=2, y=2))
+    task = Task(header=header)
+    return TaskTransfer(auction_id="s1-0001/r2", round=2, from_robot=robot, to_robot="r2", task=task)
+
+
+def _check_unauthenticated(certs, fleet: str, tls: str) -> None:
+    """A session without a client certificate, or with one from another CA, cannot even connect."""
+    ca = certs / "deploy/certs/ca.pem"
+    no_cert = certs / "no-cert.json5"
+    no_cert.write_text(json.dumps({"mode": "client", "transport": {"link": {"tls": {"root_ca_certificate": str(ca)}}}}))
+    with pytest.raises(TransportError, match="cannot open a Zenoh client session"):
+        Node(TransportSettings(connect=[tls], config_file=str(no_cert)), fleet, "robot", "r1").close()
+    other = certs / "other-ca"
+    subprocess.run(["bash", str(DEPLOY / "certs/make-test-certs.sh"), str(other), "r1"], check=True, timeout=60)
+    forged = certs / "forged.json5"
+    tls_cfg = {
+        "root_ca_certificate": str(ca),
+        "connect_certificate": str(other / "r1.pem"),
+        "connect_private_key": str(other / "r1-key.pem"),
+        "enable_mtls": True,
+    }
+    forged.write_text(json.dumps({"mode": "client", "transport": {"link": {"tls": tls_cfg}}}))
+    with pytest.raises(TransportError, match="cannot open a Zenoh client session"):
+        Node(TransportSettings(connect=[tls], config_file=str(forged)), fleet, "robot", "r1").close()
+    # The control: the same file with the fleet CA's own r1 certificate connects.
+    issued = certs / "deploy/certs"
+    tls_cfg.update(connect_certificate=str(issued / "r1.pem"), connect_private_key=str(issued / "r1-key.pem"))
+    good = certs / "good.json5"
+    good.write_text(json.dumps({"mode": "client", "transport": {"link": {"tls": tls_cfg}}}))
+    Node(TransportSettings(connect=[tls], config_file=str(good)), fleet, "robot", "r1").close()
+    # Plain TCP on the TLS port is no way in either.
+    plain = tls.replace("tls/", "tcp/")
+    with pytest.raises(TransportError):
+        Node(TransportSettings(connect=[plain]), fleet, "robot", "r1").close()
