@@ -23,7 +23,7 @@ import zenoh
 
 from .codec import ProtocolError, decode, encode
 from .keys import KeyGrammarError, KeyParts, Keys, Topic
-from .loss import loss_filter_from_env
+from .loss import loss_filter_from_env, message_faults_from_env
 from .messages import Message
 
 log = logging.getLogger("btfleet.transport")
@@ -263,6 +263,11 @@ class Node:
         #: Test-only hook: called with (key, payload); returning False drops the message.
         #: ``BTFLEET_TEST_LOSS`` installs a seeded loss filter here (protocol.loss).
         self.send_filter: Callable[[str, bytes], bool] | None = loss_filter_from_env(f"{role}/{id_}")
+        #: Test-only hook: called with (key, payload), returns the messages to put now (drop, delay,
+        #: reorder). ``BTFLEET_TEST_FAULTS`` installs protocol.loss.MessageFaults here.
+        self.send_faults: Callable[[str, bytes], list[tuple[str, bytes]]] | None = message_faults_from_env(
+            f"{role}/{id_}"
+        )
 
     def key(self, topic: Topic, subject: str | None = None) -> str:
         role = self.role if self.role in topic.roles else None
@@ -276,11 +281,12 @@ class Node:
         payload = encode(msg)
         if self.send_filter is not None and not self.send_filter(key, payload):
             return
-        publisher = self._publishers.get(key)
-        if publisher is None:
-            publisher = self._publishers[key] = self.session.declare_publisher(key)
-        publisher.put(payload)
-        self.sent += 1
+        for k, p in self.send_faults(key, payload) if self.send_faults is not None else [(key, payload)]:
+            publisher = self._publishers.get(k)
+            if publisher is None:
+                publisher = self._publishers[k] = self.session.declare_publisher(k)
+            publisher.put(p)
+            self.sent += 1
 
     def subscribe(self, key_exprs: str | Iterable[str]) -> None:
         """Deliver samples on these key expressions into this node's inbox."""
