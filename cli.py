@@ -12,6 +12,7 @@ import typer
 
 from protocol import options
 from protocol.cli import app as protocol_app
+from protocol.launch import chaos_cli
 from protocol.launch import cli as launch_cli
 from robot_agent.bt.cli import app as bt_app
 from robot_agent.cid.cli import app as cid_app
@@ -32,6 +33,7 @@ app.add_typer(cid_app, name="cid")
 app.command("station")(station_cli.station)
 app.add_typer(station_cli.tasks_app, name="tasks")
 app.add_typer(station_cli.help_app, name="help")
+app.command("chaos")(chaos_cli.chaos)
 
 
 @app.command("router")
