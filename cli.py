@@ -12,6 +12,7 @@ import typer
 
 from protocol import options
 from protocol.cli import app as protocol_app
+from robot_agent import cli as robot_cli
 from robot_agent.bt.cli import app as bt_app
 from world_server import cli as world_cli
 
@@ -24,6 +25,7 @@ app = typer.Typer(
 app.add_typer(protocol_app, name="protocol")
 app.add_typer(bt_app, name="bt")
 app.command("world")(world_cli.world)
+app.command("robot")(robot_cli.robot)
 
 
 @app.command("router")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import abc
 import math
+import time
 
 from protocol import keys
 from protocol.messages import (
@@ -58,6 +59,10 @@ class Platform(abc.ABC):
     def immobile(self) -> bool:
         return False
 
+    def odometer_m(self) -> float:
+        """Distance driven so far, for average speeds; 0 when the platform cannot tell."""
+        return 0.0
+
 
 class ZenohWorldPlatform(Platform):
     """The btfleet world over Zenoh: registers a body, then mirrors the latest ``RobotState``."""
@@ -67,13 +72,31 @@ class ZenohWorldPlatform(Platform):
         self.registration = registration
         self.state: RobotState | None = None
         self._seq = 0
-        self.spawn = self._register(timeout)
         self._map: OccupancyGrid | None = None
         self._timeout = timeout
-        node.subscribe(node.keys.key(keys.ROBOT_STATE, keys.WORLD_ID, registration.robot))
+        self.spawn: Pose | None = None
+
+    def connect(self) -> Pose:
+        """Fetch the map, then register (in lockstep the world waits for a registered robot, so the slow
+        part comes first) and subscribe to this robot's state. Returns the spawn pose."""
+        self.static_map()
+        # Subscribe first: in lockstep the world publishes the new robot's state right as it registers.
+        self.node.subscribe(self.node.keys.key(keys.ROBOT_STATE, keys.WORLD_ID, self.registration.robot))
+        self.spawn = self._register(self._timeout)
+        return self.spawn
+
+    def _ask(self, topic: keys.Topic, request, timeout: float) -> list:
+        """Query the world, asking again while nobody answers: its queryables reach the router a moment
+        after it starts (wall time bounds only this start-up wait, never a decision)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            answers = self.node.query(topic, keys.WORLD_ID, request, timeout=min(2.0, timeout))
+            if answers or time.monotonic() > deadline:
+                return answers
+            time.sleep(0.05)
 
     def _register(self, timeout: float) -> Pose:
-        answers = self.node.query(keys.REGISTER, keys.WORLD_ID, self.registration, timeout=timeout)
+        answers = self._ask(keys.REGISTER, self.registration, timeout)
         for answer in answers:
             if isinstance(answer, RegistrationReply) and answer.accepted and answer.spawn is not None:
                 return answer.spawn
@@ -98,12 +121,12 @@ class ZenohWorldPlatform(Platform):
 
     def static_map(self) -> OccupancyGrid:
         if self._map is None:
-            for answer in self.node.query(keys.MAP, keys.WORLD_ID, MapRequest(), timeout=self._timeout):
+            for answer in self._ask(keys.MAP, MapRequest(), self._timeout):
                 if isinstance(answer, OccupancyGrid):
                     self._map = answer
                     break
             else:
-                raise PlatformError("the world served no map")
+                raise PlatformError(f"the world served no map within {self._timeout} s")
         return self._map
 
     def _require_state(self) -> RobotState:
@@ -128,3 +151,6 @@ class ZenohWorldPlatform(Platform):
 
     def immobile(self) -> bool:
         return self.state is not None and self.state.immobile
+
+    def odometer_m(self) -> float:
+        return self.state.odometer_m if self.state is not None else 0.0

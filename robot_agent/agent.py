@@ -1,0 +1,448 @@
+"""The robot process: one main loop that drains the inbox, ticks the behavior tree once per clock step
+and publishes.
+
+Per world clock step: read this step's ``RobotState`` into the platform, tick the tree (its leaves
+call the bidder, executor, transfer, recharger and help signal), answer what the tree did not
+negotiate, send the velocity command, publish the tree's status changes and, in lockstep, ``StepDone``
+after everything else of the step. Zenoh callbacks only enqueue; every decision reads simulated time
+from the world's ``Clock``. Malformed messages are logged, counted and dropped by the inbox; a message
+that breaks a handler is logged and counted too, and the robot carries on.
+"""
+
+from __future__ import annotations
+
+import collections
+import logging
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from protocol import keys
+from protocol.keys import WORLD_ID
+from protocol.messages import (
+    BtTreeRequest,
+    ClockMode,
+    HelpReason,
+    Pose,
+    RobotInfo,
+    RobotRegistration,
+    StepDone,
+)
+from protocol.transport import Envelope, LivelinessChange, Node, TransportSettings
+
+from . import leaves, trees
+from .bidder import Bidder
+from .bt.builder import load_tree
+from .bt.observers import bt_status_message, bt_tree_message
+from .driver import Driver, DriveStep
+from .executor import Executor
+from .help import HelpSignal
+from .motion import MotionLimits
+from .platform import ZenohWorldPlatform
+from .recharge import Recharger
+from .robot_cid import RobotCID
+from .transfer import Transfer
+
+log = logging.getLogger("btfleet.robot")
+
+#: Who claims to speak must be who the message says it is from.
+_SPEAKER_FIELD = {"bid": "robot", "ack": "robot", "transfer_ack": "robot", "announce": "auctioneer",
+                  "award": "auctioneer", "transfer": "from_robot", "dock": "station", "info": "station"}  # fmt: skip
+
+
+@dataclass
+class RobotConfig:
+    """Everything ``btfleet robot`` can set."""
+
+    fleet: str
+    id: str
+    tree: Path | None = None
+    cid_db: str = ":memory:"
+    cid_arch: str = "default"
+    capabilities: tuple[str, ...] = ()
+    max_v: float = 0.5
+    max_w: float = 1.5
+    max_acc: float = 0.5
+    radius: float = 0.25
+    spawn: Pose | None = None
+    battery_capacity_wh: float | None = None
+    battery_health: float | None = None
+    initial_battery_pct: float | None = None
+    #: How often the CID checks (CanContinue, CanReturn) are re-evaluated, simulated seconds.
+    check_period_s: float = 1.0
+    info_period_s: float = 2.0
+    #: A RobotState older than this fails Perception.
+    stale_s: float = 2.0
+    #: Wanting to move without getting 0.5 m anywhere for this long means the robot cannot move.
+    stuck_s: float = 30.0
+    retrain_threshold: float = 0.2
+    retrain_min_rows: int = 20
+    retrain_epochs: int = 100
+    seed: int = 0
+    connect_timeout_s: float = 20.0
+    extra: dict = field(default_factory=dict)
+
+
+class RobotAgent:
+    """One robot: ``RobotAgent(config, settings).start()`` then ``run(stop)``."""
+
+    def __init__(self, config: RobotConfig, settings: TransportSettings) -> None:
+        self.cfg = config
+        self.id = config.id
+        self.node = Node(settings, config.fleet, "robot", config.id)
+        registration = RobotRegistration(
+            robot=config.id,
+            radius_m=config.radius,
+            max_v=config.max_v,
+            max_w=config.max_w,
+            max_acc=config.max_acc,
+            capabilities=list(config.capabilities),
+            spawn=config.spawn,
+            battery_capacity_wh=config.battery_capacity_wh,
+            battery_health=config.battery_health,
+            initial_battery_pct=config.initial_battery_pct,
+        )
+        self.platform = ZenohWorldPlatform(self.node, registration, config.connect_timeout_s)
+        self.limits = MotionLimits(max_v=config.max_v, max_w=config.max_w, max_acc=config.max_acc, radius=config.radius)
+        # Simulated time and the step being worked on.
+        self.now = 0.0
+        self.dt = 0.05
+        self.clock = None
+        self.lockstep = False
+        self.done_step = -1
+        self.tick_no = 0
+        # What the robot holds and knows.
+        self.assignment = None
+        self.carrying: str | None = None
+        self.transferred = False
+        self.why: tuple[HelpReason, str] | None = None
+        self.continue_reason = ""
+        self.stations: dict = {}
+        self.map_stations: list = []
+        self.alive_robots: set[str] = set()
+        self.cmd = self.cmd_last = (0.0, 0.0)
+        self.handler_errors: collections.Counter[str] = collections.Counter()
+        self._checks: dict[str, tuple] = {}
+        self._cannot_continue: str | None = None
+        self._stuck_ref: tuple[float, float, float] | None = None
+        self._stuck_until = -math.inf
+        self._info_at = -math.inf
+        self._info_last: tuple | None = None
+        self._clock_wall = 0.0
+
+    # Start-up ----------------------------------------------------------------------------------------
+    def start(self) -> None:
+        """Map -> planner, CID and tree, subscriptions, then registration (the world waits for us from then)."""
+        from .planning import Planner
+
+        cfg = self.cfg
+        grid = self.platform.static_map()
+        self.map_stations = list(grid.stations)
+        self.planner = Planner.from_occupancy_grid(grid, robot_radius=cfg.radius, margin=0.1)
+        self.planner.warm()
+        self.cid = RobotCID(
+            self.planner,
+            db=cfg.cid_db,
+            arch=cfg.cid_arch,
+            capabilities=cfg.capabilities,
+            default_speed=cfg.max_v,
+            threshold=cfg.retrain_threshold,
+            min_rows=cfg.retrain_min_rows,
+            max_epochs=cfg.retrain_epochs,
+            seed=cfg.seed,
+        )
+        self.driver = Driver(self.planner, self.limits)
+        self.executor = Executor(self)
+        self.bidder = Bidder(self)
+        self.transfer = Transfer(self)
+        self.recharger = Recharger(self)
+        self.help = HelpSignal(self)
+        tree_path = Path(cfg.tree) if cfg.tree else trees.path("robot")
+        self.tree_xml = tree_path.read_text()
+        self.tree = load_tree(tree_path, leaves.registry(self), clock=lambda: self.now)
+        self.tree.add_observer(self._publish_status)
+        self._subscribe()
+        self.platform.connect()
+        log.info("registered at (%.2f, %.2f); CID %s (%s, %d rows)", self.platform.spawn.x, self.platform.spawn.y,
+                 cfg.cid_db, self.cid.slot.model.layout, self.cid.store.count())  # fmt: skip
+
+    def _subscribe(self) -> None:
+        n, k, me = self.node, self.node.keys, self.id
+        n.subscribe(
+            [
+                k.key(keys.CLOCK, WORLD_ID),
+                k.any_speaker(keys.ANNOUNCE, role="station"),
+                k.any_speaker(keys.ANNOUNCE, role="robot"),
+                k.any_speaker(keys.AWARD, subject=me, role="station"),
+                k.any_speaker(keys.AWARD, subject=me, role="robot"),
+                k.any_speaker(keys.BID, subject=me),
+                k.any_speaker(keys.AWARD_ACK, subject=me),
+                k.any_speaker(keys.TRANSFER, subject=me),
+                k.any_speaker(keys.TRANSFER_ACK, subject=me),
+                k.any_speaker(keys.TASK_STATUS, role="station"),
+                k.any_speaker(keys.TASK_STATUS, role="robot"),
+                k.any_speaker(keys.DOCK, subject=me),
+                k.any_speaker(keys.STATION_INFO),
+            ]
+        )
+        n.serve(keys.BT_TREE)
+        n.watch_liveliness("robot")
+        n.declare_alive()
+
+    def close(self) -> None:
+        try:
+            self.platform.send_velocity(0.0, 0.0)
+        except Exception:  # the session may already be gone
+            pass
+        try:
+            self.node.close()
+        finally:
+            if hasattr(self, "cid"):
+                self.cid.close()
+
+    # The loop ----------------------------------------------------------------------------------------
+    def run(self, stop: threading.Event, max_steps: int | None = None) -> None:
+        steps = 0
+        while not stop.is_set():
+            self.node.inbox.wait(0.02)
+            for item in self.node.inbox.drain():
+                self._dispatch(item)
+            if self._step_ready():
+                self.step()
+                steps += 1
+                if max_steps is not None and steps >= max_steps:
+                    return
+
+    def _step_ready(self) -> bool:
+        c = self.clock
+        if c is None or c.step <= self.done_step:
+            return False
+        state = self.platform.state
+        if state is not None and (c.mode != ClockMode.LOCKSTEP or state.step >= c.step):
+            return True
+        # Lockstep: this step's state is normally in already; never stall the world on a lost one.
+        if time.monotonic() - self._clock_wall > 1.0:
+            if state is None:
+                self._step_done(c)
+                return False
+            return True
+        return False
+
+    def step(self) -> None:
+        """One clock step: tick the tree once, answer the rest, command, report."""
+        c = self.clock
+        self.now, self.dt, self.lockstep = c.t, c.dt, c.mode == ClockMode.LOCKSTEP
+        self.tick_no += 1
+        self.cmd, self.why = (0.0, 0.0), None
+        self._watch_motion()
+        self.tree.tick()
+        self.bidder.flush(self._busy_reason())
+        if self.recharger.active and self.recharger.last_tick != self.tick_no:
+            self.recharger.cancel()
+        self.executor.timers()
+        self.cmd_last = self._clamped(self.cmd)
+        self.platform.send_velocity(*self.cmd_last)
+        self._publish_info()
+        self.transferred = False
+        self._step_done(c)
+
+    def _step_done(self, c) -> None:
+        if c.mode == ClockMode.LOCKSTEP:
+            self.node.publish(keys.STEP_DONE, StepDone(participant=self.id, role="robot", step=c.step))
+        self.done_step = c.step
+
+    def _clamped(self, cmd: tuple[float, float]) -> tuple[float, float]:
+        v = max(-self.cfg.max_v, min(self.cfg.max_v, cmd[0]))
+        w = max(-self.cfg.max_w, min(self.cfg.max_w, cmd[1]))
+        return v, w
+
+    # Inbox -------------------------------------------------------------------------------------------
+    def _dispatch(self, item: Envelope | LivelinessChange) -> None:
+        try:
+            if isinstance(item, LivelinessChange):
+                if item.role == "robot":
+                    (self.alive_robots.add if item.alive else self.alive_robots.discard)(item.id)
+                return
+            self._handle(item)
+        except Exception as exc:  # a message must never take the robot down
+            where = getattr(item, "key", "?")
+            self.handler_errors[f"{where.split('/')[4] if where.count('/') >= 4 else where}: {type(exc).__name__}"] += 1
+            log.exception("dropped a message on %s: %s", where, exc)
+
+    def _handle(self, env: Envelope) -> None:
+        msg, parts = env.msg, env.parts
+        topic = parts.topic
+        field_name = _SPEAKER_FIELD.get(topic.name)
+        if field_name and parts.role != "world" and getattr(msg, field_name, parts.speaker) != parts.speaker:
+            self.handler_errors[f"{topic.name}: speaker mismatch"] += 1
+            log.warning("dropped %s on %s: it claims to come from %s", type(msg).__name__, env.key,
+                        getattr(msg, field_name))  # fmt: skip
+            if env.query is not None:
+                env.query.drop()
+            return
+        if topic is keys.CLOCK:
+            if self.clock is None or msg.step > self.clock.step:
+                self.clock, self._clock_wall = msg, time.monotonic()
+        elif topic is keys.ROBOT_STATE:
+            if msg.robot == self.id:
+                self.platform.on_state(msg)
+        elif topic is keys.ANNOUNCE:
+            self.bidder.on_announce(msg, parts.role)
+        elif topic is keys.AWARD:
+            self.bidder.on_award(msg)
+        elif topic is keys.BID:
+            self.transfer.on_bid(msg)
+        elif topic is keys.AWARD_ACK:
+            self.transfer.on_ack(msg)
+        elif topic is keys.TRANSFER:
+            self.executor.on_transfer(msg)
+        elif topic is keys.TRANSFER_ACK:
+            self.transfer.on_transfer_ack(msg)
+        elif topic is keys.TASK_STATUS:
+            self.executor.on_status(msg, parts.role, parts.speaker)
+            self.transfer.on_status(msg, parts.role, parts.speaker)
+        elif topic is keys.DOCK:
+            self.recharger.on_reservation(msg)
+        elif topic is keys.STATION_INFO:
+            self.stations[msg.station] = msg
+        elif topic is keys.BT_TREE:
+            self._serve_tree(env)
+
+    def _serve_tree(self, env: Envelope) -> None:
+        request: BtTreeRequest = env.msg
+        self.node.reply(env, bt_tree_message(self.id, self.tree, self.tree_xml if request.with_xml else ""))
+
+    @property
+    def rejected(self) -> int:
+        """Messages dropped: undecodable (the inbox) plus those a handler refused or failed on."""
+        return sum(self.node.inbox.rejected.values()) + sum(self.handler_errors.values())
+
+    # What leaves read ---------------------------------------------------------------------------------
+    def position(self) -> tuple[float, float]:
+        p = self.platform.pose()
+        return p.x, p.y
+
+    def battery(self) -> float:
+        return self.platform.battery_pct()
+
+    def odometer(self) -> float:
+        return self.platform.odometer_m()
+
+    def speed(self) -> float:
+        """The current linear speed, or the last task's average while standing (the CID's V input)."""
+        v = abs(self.platform.velocity().v)
+        return v if v > 0.05 else self.cid.avg_speed
+
+    def drive(self) -> DriveStep:
+        st = self.platform.state
+        step = self.driver.step(st.pose, (st.velocity.v, st.velocity.w), st.scan, self.now, self.dt)
+        self.cmd = (step.v, step.w)
+        return step
+
+    def perceive(self) -> int:
+        """Perception: this tick's state must be there, fresh, and the robot able to move."""
+        st = self.platform.state
+        if st is None:
+            self.why = (HelpReason.PERCEPTION, "no state from the platform")
+        elif self.now - st.stamp > self.cfg.stale_s:
+            self.why = (HelpReason.PERCEPTION, f"state is {self.now - st.stamp:.1f} s old")
+        elif st.immobile and not st.docked:
+            self.why = (HelpReason.IMMOBILE, f"cannot move: battery {st.battery_pct:.1f} %")
+        elif self.now < self._stuck_until:
+            self.why = (HelpReason.STUCK, f"could not move 0.5 m in {self.cfg.stuck_s:g} s")
+        else:
+            return 2
+        return 3
+
+    def _watch_motion(self) -> None:
+        """A robot that keeps commanding motion but stays within 0.5 m for ``stuck_s`` cannot move."""
+        st = self.platform.state
+        if st is None or self.now < self._stuck_until:
+            return
+        wants = abs(self.cmd_last[0]) > 0.05
+        here = (st.pose.x, st.pose.y)
+        ref = self._stuck_ref
+        if not wants or ref is None or math.dist(here, ref[:2]) > 0.5:
+            self._stuck_ref = (*here, self.now) if wants else None
+            return
+        if self.now - ref[2] > self.cfg.stuck_s:
+            log.warning("stuck at (%.2f, %.2f) for %g s", *here, self.cfg.stuck_s)
+            self._stuck_until = self.now + self.cfg.stuck_s
+            self._stuck_ref = None
+
+    def _check(self, name: str, key: tuple, compute):
+        """A CID check, recomputed when ``key`` changes or ``check_period_s`` passed."""
+        cached = self._checks.get(name)
+        if cached is None or cached[0] != key or self.now - cached[1] >= self.cfg.check_period_s:
+            cached = (key, self.now, compute())
+            self._checks[name] = cached
+        return cached[2]
+
+    def can_continue(self) -> bool:
+        """CanContinue: FB > 0 along the rest of the task; once false it stays false for this task."""
+        a = self.assignment
+        if a is None or a.task is None:
+            return True
+        if self._cannot_continue == a.auction_id:
+            self.why = (HelpReason.BATTERY, self.continue_reason)
+            return False
+        done = sum(s.done for s in a.task.body)
+        result = self._check("continue", (a.auction_id, done), lambda: self.cid.can_reach(
+            self.executor.remaining_route(), self.battery(), self.speed()))  # fmt: skip
+        if not result.ok:
+            self._cannot_continue = a.auction_id
+            self.continue_reason = result.reason
+            self.why = (HelpReason.BATTERY, result.reason)
+            log.info("cannot continue %s: %s", a.task_id, result.reason)
+        return result.ok
+
+    def can_return(self) -> bool:
+        """CanReturn: FB > 0 on the way to the nearest station (true while docked)."""
+        if self.platform.docked():
+            return True
+        result = self._check("return", (), lambda: self.cid.can_return(self.position(), self.battery(), self.speed()))
+        if not result.ok:
+            self.why = (HelpReason.CANNOT_RETURN, result.reason)
+        return result.ok
+
+    def _busy_reason(self) -> str:
+        if self.assignment is not None:
+            return f"committed to {self.assignment.task_id}"
+        if self.why is not None:
+            return f"calling for help: {self.why[0].value}"
+        return "not negotiating now"
+
+    # Commitment --------------------------------------------------------------------------------------
+    def commit(self, assignment) -> None:
+        self.assignment = assignment
+        self.executor.begin(assignment)
+        self._checks.pop("continue", None)
+        self._publish_info(force=True)
+
+    def release(self, why: str) -> None:
+        a = self.assignment
+        self.assignment = None
+        self.driver.stop()
+        if a is not None:
+            log.info("free again (%s): %s", a.task_id, why)
+        self._publish_info(force=True)
+
+    def drop_task(self, why: str) -> None:
+        self.executor.abort(why)
+
+    # Publishing --------------------------------------------------------------------------------------
+    def _publish_status(self, tree, changes) -> None:
+        if changes:
+            self.node.publish(keys.BT_STATUS, bt_status_message(self.id, tree, changes))
+
+    def _publish_info(self, force: bool = False) -> None:
+        a = self.assignment
+        state = (a.task_id if a else None, self.cid.store.count(), self.cid.trained_at)
+        if not force and state == self._info_last and self.now - self._info_at < self.cfg.info_period_s:
+            return
+        self._info_last, self._info_at = state, self.now
+        info = RobotInfo(robot=self.id, capabilities=list(self.cfg.capabilities), max_v=self.cfg.max_v,
+                         committed_task=state[0], cid_rows=state[1], cid_trained_at=state[2], t=self.now)  # fmt: skip
+        self.node.publish(keys.ROBOT_INFO, info)

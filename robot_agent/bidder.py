@@ -1,0 +1,181 @@
+"""The bidder (the seed's lost Algorithm 10, built the obvious way): answer every announcement, take one award.
+
+Announcements and awards are queued as they are drained from the inbox and decided in the step:
+
+* ``negotiate`` (the NegotiateTask leaf, ticked only while the robot is free) answers each new
+  announcement with its BID from the CID (three chained evaluations), or an explicit CANNOT bid
+  with the reason when the BID is infinite; it accepts the first acceptable award, acknowledges it
+  and commits, and declines the others.
+* ``flush`` (after every tick) answers what NegotiateTask did not see this tick, because the robot is
+  committed or calling for help: CANNOT bids and declined awards, each with its reason.
+
+A repeated announcement or award gets the same answer as before, so lost messages are harmless.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+from protocol import keys
+from protocol.messages import AuctionAnnouncement, Award, AwardAck, Bid, BidKind, GoTo, Pose, Task
+
+from .bt import SUCCESS
+from .cid.bidding import BidResult
+from .executor import Assignment
+
+log = logging.getLogger("btfleet.robot.bidder")
+
+#: Announcements remembered (for repeats) before the oldest are forgotten.
+MEMORY = 512
+
+
+@dataclass
+class Bidder:
+    agent: object
+    pending: list[tuple[AuctionAnnouncement, str]] = field(default_factory=list)
+    awards: list[Award] = field(default_factory=list)
+    #: auction id -> (announcement, our Bid, the CID result)
+    answered: dict[str, tuple[AuctionAnnouncement, Bid, BidResult | None]] = field(default_factory=dict)
+    #: auction id -> (accepted, reason)
+    decided: dict[str, tuple[bool, str]] = field(default_factory=dict)
+    bids_sent: int = 0
+
+    # Inbox -----------------------------------------------------------------------------------------
+    def on_announce(self, ann: AuctionAnnouncement, role: str) -> None:
+        if ann.auctioneer == self.agent.id:
+            return
+        self.pending.append((ann, role))
+
+    def on_award(self, award: Award) -> None:
+        if award.robot == self.agent.id:
+            self.awards.append(award)
+
+    # NegotiateTask -----------------------------------------------------------------------------------
+    def negotiate(self) -> int:
+        """Bid on what was announced, take the first acceptable award. Always SUCCESS (seed 3.2.1)."""
+        for ann, _role in self._take_announcements():
+            self._answer(ann, None)
+        for award in self._take_awards():
+            self._decide(award, None)
+        return SUCCESS
+
+    def flush(self, why: str) -> None:
+        """Answer what the tree did not negotiate this tick: CANNOT bids and declines with ``why``."""
+        for ann, _role in self._take_announcements():
+            self._answer(ann, why)
+        for award in self._take_awards():
+            self._decide(award, why)
+
+    def _take_announcements(self):
+        out, self.pending = self.pending, []
+        return out
+
+    def _take_awards(self):
+        out, self.awards = self.awards, []
+        return out
+
+    # Bids -------------------------------------------------------------------------------------------
+    def _answer(self, ann: AuctionAnnouncement, busy: str | None) -> None:
+        ag = self.agent
+        before = self.answered.get(ann.auction_id)
+        if before is not None and (busy is None or before[1].kind == BidKind.CANNOT):
+            self._send(ann, before[1])  # a repeated announcement: the same answer
+            return
+        if ag.now > ann.deadline:
+            log.debug("ignoring %s: its deadline %.2f has passed", ann.auction_id, ann.deadline)
+            return
+        pose = ag.platform.pose()
+        battery = ag.battery()
+        result = None
+        if busy is not None:
+            value, kind, reason, evaluations = math.inf, BidKind.CANNOT, busy, []
+        else:
+            h = ann.task
+            result = ag.cid.bid((pose.x, pose.y), battery, (h.start.x, h.start.y), (h.goal.x, h.goal.y),
+                                h.requirements)  # fmt: skip
+            value, kind, reason = result.value, result.kind, result.reason
+            evaluations = result.evaluations if result.legs and math.isfinite(result.dB) else []
+        bid = Bid(
+            auction_id=ann.auction_id,
+            round=ann.round,
+            robot=ag.id,
+            kind=kind,
+            value=value,
+            evaluations=evaluations,
+            pose=Pose(x=pose.x, y=pose.y, theta=pose.theta),
+            battery_pct=battery,
+            reason=reason,
+            t=ag.now,
+        )
+        self.answered[ann.auction_id] = (ann, bid, result)
+        while len(self.answered) > MEMORY:
+            self.answered.pop(next(iter(self.answered)))
+        log.info("%s: %s %s", ann.auction_id, "BID" if kind == BidKind.BID else "CANNOT",
+                 f"{value:.4g}" if math.isfinite(value) else reason)  # fmt: skip
+        self._send(ann, bid)
+
+    def _send(self, ann: AuctionAnnouncement, bid: Bid) -> None:
+        self.agent.node.publish(keys.BID, bid, subject=ann.auctioneer)
+        self.bids_sent += 1
+
+    # Awards -----------------------------------------------------------------------------------------
+    def _decide(self, award: Award, busy: str | None) -> None:
+        ag = self.agent
+        before = self.decided.get(award.auction_id)
+        a = ag.assignment
+        if before is not None:
+            still = before[0] and a is not None and a.auction_id == award.auction_id
+            self._ack(award, still, before[1] if not still else "")
+            return
+        why = self._refusal(award, busy)
+        accept = why is None
+        self.decided[award.auction_id] = (accept, why or "")
+        while len(self.decided) > MEMORY:
+            self.decided.pop(next(iter(self.decided)))
+        if accept:
+            ag.commit(self._assignment(award))
+            log.info("won %s (BID %.4g)", award.auction_id, award.value)
+        else:
+            log.info("declined %s: %s", award.auction_id, why)
+        self._ack(award, accept, why or "")
+
+    def _refusal(self, award: Award, busy: str | None) -> str | None:
+        ag = self.agent
+        if busy is not None:
+            return busy
+        if ag.assignment is not None:
+            return f"already committed to {ag.assignment.task_id}"
+        seen = self.answered.get(award.auction_id)
+        if seen is not None and seen[1].kind == BidKind.CANNOT:
+            return f"bid CANNOT for it: {seen[1].reason}"
+        return None
+
+    def _assignment(self, award: Award) -> Assignment:
+        ag = self.agent
+        seen = self.answered.get(award.auction_id)
+        ann = seen[0] if seen else None
+        task = getattr(award, "task", None)  # stations send the task with the award
+        role = ann.task.auctioneer_role if ann else "station"
+        if task is None and ann is not None and role != "robot":
+            h = ann.task
+            task = Task(header=h, body=[GoTo(x=h.start.x, y=h.start.y), GoTo(x=h.goal.x, y=h.goal.y)])
+        owner = task.header.owner_station if task else (ann.task.owner_station if ann else award.auctioneer)
+        return Assignment(
+            auction_id=award.auction_id,
+            round=award.round,
+            auctioneer=award.auctioneer,
+            auctioneer_role=role,
+            owner=owner,
+            task=task,
+            accepted_at=ag.now,
+            bid=seen[2] if seen else None,
+            waiting_since=ag.now,
+        )
+
+    def _ack(self, award: Award, accept: bool, reason: str) -> None:
+        ag = self.agent
+        ack = AwardAck(auction_id=award.auction_id, round=award.round, robot=ag.id, accept=accept, reason=reason,
+                       t=ag.now)  # fmt: skip
+        ag.node.publish(keys.AWARD_ACK, ack, subject=award.auctioneer)

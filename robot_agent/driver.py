@@ -1,0 +1,118 @@
+"""Driving to a point: plan on the map, follow the path with avoidance, replan when blocked.
+
+The executor (GoTo, Handover) and the recharger (to a dock) share this. A replan marks what the scan
+sees near the robot as blocked for the planner, so the new path goes around it; if nothing is found
+the dynamic blocks are forgotten and the static path is tried again. After ``max_failures`` plans in a
+row find nothing, the drive fails.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+from dataclasses import dataclass
+
+from protocol.messages import Pose, RangeScan
+
+from .motion import MotionLimits, PathFollower
+
+log = logging.getLogger("btfleet.robot.driver")
+
+Point = tuple[float, float]
+
+
+@dataclass
+class DriveStep:
+    """What driving wants this step: a command and whether it arrived or gave up."""
+
+    v: float = 0.0
+    w: float = 0.0
+    arrived: bool = False
+    failed: bool = False
+    reason: str = ""
+
+
+class Driver:
+    """Drives one goal at a time; ``step`` is called once per clock step while driving."""
+
+    def __init__(self, planner, limits: MotionLimits, *, block_range: float = 1.5, max_failures: int = 5) -> None:
+        self.planner = planner
+        self.limits = limits
+        self.block_range = block_range
+        self.max_failures = max_failures
+        self.goal: Point | None = None
+        self.tolerance = limits.goal_tolerance
+        self.follower: PathFollower | None = None
+        self.failures = 0
+        self.replans = 0
+        #: Simulated time of the next plan attempt after a failed one.
+        self._retry_at = -math.inf
+
+    def go(self, goal: Point, tolerance: float | None = None) -> None:
+        """Drive to ``goal`` from the next step on (a no-op when already driving there)."""
+        tol = tolerance if tolerance is not None else self.limits.goal_tolerance
+        if self.goal is not None and math.dist(goal, self.goal) < 1e-6 and tol == self.tolerance:
+            return
+        self.goal, self.tolerance = goal, tol
+        self.follower, self.failures, self._retry_at = None, 0, -math.inf
+
+    def stop(self) -> None:
+        self.goal, self.follower = None, None
+
+    def _plan(self, pose: Pose, scan: RangeScan | None, t: float) -> bool:
+        start = (pose.x, pose.y)
+        self.planner.clear_dynamic()
+        if scan is not None:
+            self._block_near(pose, scan)
+        plan = self.planner.plan(start, self.goal, dynamic=True)
+        if plan is None and scan is not None:
+            self.planner.clear_dynamic()
+            plan = self.planner.plan(start, self.goal, dynamic=False)
+        if plan is None:
+            self.failures += 1
+            self._retry_at = t + 1.0
+            return False
+        self.failures = 0
+        limits = dataclasses.replace(self.limits, goal_tolerance=self.tolerance)
+        self.follower = PathFollower(list(plan.waypoints), limits)
+        return True
+
+    def _block_near(self, pose: Pose, scan: RangeScan) -> None:
+        """Block what the scan sees within ``block_range``: the obstacle that stopped the robot."""
+        near = RangeScan(
+            angle_min=scan.angle_min,
+            angle_increment=scan.angle_increment,
+            range_max=scan.range_max,
+            ranges=[r if r <= self.block_range else scan.range_max for r in scan.ranges],
+        )
+        self.planner.block_scan((pose.x, pose.y, pose.theta), near)
+
+    def step(self, pose: Pose, velocity: tuple[float, float], scan: RangeScan, t: float, dt: float) -> DriveStep:
+        if self.goal is None:
+            return DriveStep()
+        if math.dist((pose.x, pose.y), self.goal) <= self.tolerance:
+            return DriveStep(arrived=True)
+        if self.follower is None:
+            if t < self._retry_at:
+                return DriveStep()
+            if not self._plan(pose, None, t):
+                return self._failed()
+        result = self.follower.step(pose, velocity, scan, t, dt)
+        if result.arrived:
+            return DriveStep(arrived=True)
+        if result.replan:
+            self.replans += 1
+            log.info("replanning to (%.2f, %.2f) from (%.2f, %.2f)", *self.goal, pose.x, pose.y)
+            if not self._plan(pose, scan, t):
+                self.follower = None
+                return self._failed()
+            return DriveStep()
+        return DriveStep(result.v, result.w)
+
+    def _failed(self) -> DriveStep:
+        if self.failures >= self.max_failures:
+            goal = self.goal
+            self.stop()
+            return DriveStep(failed=True, reason=f"no path to ({goal[0]:.2f}, {goal[1]:.2f})")
+        return DriveStep()

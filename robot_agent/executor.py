@@ -1,0 +1,316 @@
+"""Executing the committed task (ExecuteTask, NotifyFinish): its sub-tasks in order, with progress reports.
+
+The sub-tasks are ``go_to`` (drive there), ``pick`` / ``drop`` (stand still for their duration; a pick
+means carrying a payload), ``wait`` and ``handover`` (drive next to the robot that handed the task over,
+then take its payload). Each one done is marked done and reported to the owner station as a
+``TaskProgress`` (and as a robot ``TaskStatus`` for other robots). The CID legs are measured here: the
+virtual task to the task start, then the real task to its end; NotifyFinish stores the real row and
+reports completion, re-sent until the owner confirms it.
+
+The robot drops its task when the owner's ``TaskStatus`` names someone else (or queues it again) at its
+round or later: the station's record is the authority (design note 4).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import msgspec
+
+from protocol import keys
+from protocol.messages import (
+    Drop,
+    GoTo,
+    Handover,
+    Pick,
+    Task,
+    TaskProgress,
+    TaskState,
+    TaskStatus,
+    TaskTransfer,
+    TransferAck,
+    Wait,
+)
+
+from .bt import FAILURE, RUNNING, SUCCESS
+from .cid.bidding import BidResult
+from .robot_cid import Leg
+
+log = logging.getLogger("btfleet.robot.executor")
+
+#: How close a taker comes to the robot handing over a payload (it stands on the meeting point).
+HANDOVER_DISTANCE_M = 1.0
+HANDOVER_S = 2.0
+
+
+@dataclass
+class Assignment:
+    """The robot's commitment: one task of one auction round, from its auctioneer, owned by a station."""
+
+    auction_id: str
+    round: int
+    auctioneer: str
+    auctioneer_role: str
+    owner: str
+    task: Task | None
+    accepted_at: float
+    bid: BidResult | None = None
+    #: Waiting for the task body of a transfer (TaskTransfer) since this time.
+    waiting_since: float = 0.0
+
+    @property
+    def task_id(self) -> str:
+        return self.auction_id.rpartition("/r")[0] or self.auction_id
+
+
+@dataclass
+class _Final:
+    """A completion report the owner has not confirmed yet."""
+
+    owner: str
+    progress: TaskProgress
+    status: TaskStatus
+    sent_at: float
+    tries: int = 1
+
+
+@dataclass
+class Executor:
+    """Runs the sub-tasks of ``agent.assignment``; one instance per robot."""
+
+    agent: object
+    transfer_wait_s: float = 10.0
+    confirm_s: float = 1.0
+    _sub: int | None = None
+    _sub_started: float = 0.0
+    approach: Leg | None = None
+    real: Leg | None = None
+    finals: dict[str, _Final] = field(default_factory=dict)
+    completed: list[str] = field(default_factory=list)
+    _handover_at: tuple[int, float] | None = None
+
+    # Commitment -------------------------------------------------------------------------------------
+    def begin(self, a) -> None:
+        """A new commitment: measure the virtual task to the task start from here."""
+        self._sub = None
+        self.approach, self.real = None, None
+        if a.task is not None:
+            self._start_legs(a)
+
+    def _start_legs(self, a: Assignment) -> None:
+        ag = self.agent
+        h = a.task.header
+        here = ag.position()
+        start, goal = (h.start.x, h.start.y), (h.goal.x, h.goal.y)
+        done_any = any(s.done for s in a.task.body)
+        if done_any or math.dist(here, start) < 0.5:
+            self.real = ag.cid.begin("real", here, goal, ag.now, ag.battery(), ag.odometer(), h.requirements,
+                                     via=self._via(a.task))  # fmt: skip
+        else:
+            self.approach = ag.cid.begin("virtual", here, start, ag.now, ag.battery(), ag.odometer())
+
+    @staticmethod
+    def _via(task: Task) -> list[tuple[float, float]]:
+        return [(s.x, s.y) for s in task.body if isinstance(s, GoTo | Handover) and not s.done][:-1]
+
+    def remaining_route(self) -> list[tuple[float, float]]:
+        """The points the rest of the task still visits, from the robot's position, ending at the goal."""
+        a = self.agent.assignment
+        points = [self.agent.position()]
+        if a is None or a.task is None:
+            return points
+        points += [(s.x, s.y) for s in a.task.body if isinstance(s, GoTo | Handover) and not s.done]
+        goal = (a.task.header.goal.x, a.task.header.goal.y)
+        if len(points) == 1 or math.dist(points[-1], goal) > 0.5:
+            points.append(goal)
+        return points
+
+    # ExecuteTask ----------------------------------------------------------------------------------------
+    def tick(self) -> int:
+        ag = self.agent
+        a: Assignment | None = ag.assignment
+        if a is None:
+            return FAILURE
+        if a.task is None:  # a transfer award: the body follows in TaskTransfer
+            if ag.now - a.waiting_since > self.transfer_wait_s:
+                ag.drop_task(f"no TaskTransfer from {a.auctioneer} within {self.transfer_wait_s:g} s")
+                return FAILURE
+            return RUNNING
+        body = a.task.body
+        i = next((k for k, s in enumerate(body) if not s.done), None)
+        if i is None:
+            return SUCCESS
+        if i != self._sub:
+            self._sub, self._sub_started = i, ag.now
+        sub = body[i]
+        if isinstance(sub, GoTo | Handover):
+            tol = HANDOVER_DISTANCE_M if isinstance(sub, Handover) else sub.tolerance_m
+            ag.driver.go((sub.x, sub.y), tol)
+            step = ag.drive()
+            if step.failed:
+                self.abort(step.reason)
+                return FAILURE
+            if not step.arrived:
+                return RUNNING
+            ag.driver.stop()
+            if isinstance(sub, Handover) and ag.now - self._arrived_at(i) < HANDOVER_S:
+                return RUNNING
+        elif isinstance(sub, Pick | Drop | Wait) and ag.now - self._sub_started < sub.duration_s:
+            return RUNNING
+        self._done(a, i)
+        return RUNNING
+
+    def _arrived_at(self, i: int) -> float:
+        """When the robot arrived at the handover point (the timer starts on the first arrived step)."""
+        if self._handover_at is None or self._handover_at[0] != i:
+            self._handover_at = (i, self.agent.now)
+        return self._handover_at[1]
+
+    def _done(self, a: Assignment, i: int) -> None:
+        ag = self.agent
+        sub = a.task.body[i]
+        body = list(a.task.body)
+        body[i] = msgspec.structs.replace(sub, done=True)
+        a.task = msgspec.structs.replace(a.task, body=body)
+        if isinstance(sub, Pick | Handover):
+            ag.carrying = sub.item
+        elif isinstance(sub, Drop):
+            ag.carrying = None
+        log.info("%s: sub-task %d (%s) done", a.task_id, i, type(sub).__name__)
+        if self.approach is not None and isinstance(sub, GoTo):
+            ag.cid.store_row(self.approach.row(ag.now, ag.battery(), ag.odometer(), "finished", ag.position()))
+            self.approach = None
+            h = a.task.header
+            self.real = ag.cid.begin("real", ag.position(), (h.goal.x, h.goal.y), ag.now, ag.battery(),
+                                     ag.odometer(), h.requirements, via=self._via(a.task))  # fmt: skip
+        self.report(TaskState.UNDERWAY)
+
+    def report(self, state: TaskState, reason: str = "") -> TaskProgress:
+        """Tell the owner station (progress) and every listener (robot TaskStatus) how the task stands."""
+        ag = self.agent
+        a: Assignment = ag.assignment
+        body = list(a.task.body) if a.task else []
+        done = sum(s.done for s in body)
+        pred = a.bid.legs[1] if a.bid is not None and len(a.bid.legs) > 1 else None
+        actual_t = (ag.now - self.real.t0) / 60 if self.real else 0.0
+        actual_b = (self.real.battery0 - ag.battery()) if self.real else 0.0
+        progress = TaskProgress(
+            task_id=a.task_id,
+            robot=ag.id,
+            round=a.round,
+            state=state,
+            body=body,
+            dT_pred_min=_finite(pred.dT) if pred else 0.0,
+            dB_pred_pct=_finite(pred.dB) if pred else 0.0,
+            dT_actual_min=max(actual_t, 0.0),
+            dB_actual_pct=max(min(actual_b, 1000.0), -100.0),
+            distance_m=max(ag.odometer() - (self.real.odometer0 if self.real else ag.odometer()), 0.0),
+            t=ag.now,
+            reason=reason,
+        )
+        status = TaskStatus(
+            task_id=a.task_id,
+            state=state,
+            station=a.owner,
+            robot=ag.id,
+            progress=done / len(body) if body else 0.0,
+            done_subtasks=done,
+            round=a.round,
+            t=ag.now,
+            reason=reason,
+        )
+        ag.node.publish(keys.PROGRESS, progress, subject=a.owner)
+        ag.node.publish(keys.TASK_STATUS, status)
+        if state == TaskState.COMPLETED:
+            self.finals[a.task_id] = _Final(a.owner, progress, status, ag.now)
+        return progress
+
+    def halt(self) -> None:
+        """ExecuteTask halted (a transfer, help): stop; the progress made so far stays."""
+        self.agent.driver.stop()
+
+    # NotifyFinish ----------------------------------------------------------------------------------------
+    def finish(self) -> int:
+        ag = self.agent
+        a: Assignment | None = ag.assignment
+        if a is None:
+            return FAILURE
+        self.report(TaskState.COMPLETED)
+        if self.real is not None:
+            row = self.real.row(ag.now, ag.battery(), ag.odometer(), "finished", ag.position())
+            ag.cid.store_row(row)
+            if row.V > 0:
+                ag.cid.avg_speed = row.V
+        self.completed.append(a.task_id)
+        log.info("%s completed", a.task_id)
+        ag.release("completed")
+        return SUCCESS
+
+    def abort(self, reason: str) -> None:
+        """Give the task back to its owner (failed here; the station queues the rest again)."""
+        ag = self.agent
+        a = ag.assignment
+        if a is None:
+            return
+        log.warning("%s aborted: %s", a.task_id, reason)
+        if a.task is not None:
+            self.report(TaskState.FAILED, reason)
+        self.store_partial("aborted")
+        ag.release(f"aborted: {reason}")
+
+    def store_partial(self, outcome: str) -> None:
+        """Store the leg under way with ``outcome`` (aborted, transferred): the seed's rows on abort."""
+        ag = self.agent
+        for leg in (self.approach, self.real):
+            if leg is not None and ag.now - leg.t0 > 0:
+                ag.cid.store_row(leg.row(ag.now, ag.battery(), ag.odometer(), outcome, ag.position()))
+        self.approach, self.real = None, None
+
+    # Messages ----------------------------------------------------------------------------------------
+    def on_status(self, status: TaskStatus, role: str, speaker: str) -> None:
+        """The owner's word on our task: confirm a completion, or drop a task it gave to someone else."""
+        final = self.finals.get(status.task_id)
+        if final and role == "station" and speaker == final.owner and status.state == TaskState.COMPLETED:
+            del self.finals[status.task_id]
+        a: Assignment | None = self.agent.assignment
+        if a is None or role != "station" or speaker != a.owner or status.task_id != a.task_id:
+            return
+        if status.state == TaskState.TRANSFERRING or status.round < a.round:
+            return
+        if status.robot != self.agent.id or status.state in (TaskState.QUEUED, TaskState.FAILED):
+            log.warning("%s: owner %s says %s (%s); dropping it", a.task_id, speaker, status.state, status.robot)
+            self.store_partial("aborted")
+            self.agent.release(f"owner gave it to {status.robot or 'nobody'}")
+
+    def on_transfer(self, msg: TaskTransfer) -> None:
+        """The rest of a transferred task, from the robot whose transfer round we won."""
+        ag = self.agent
+        a: Assignment | None = ag.assignment
+        ok = a is not None and a.auction_id == msg.auction_id and msg.to_robot == ag.id
+        if ok and a.task is None:
+            a.task = msg.task
+            a.owner = msg.task.header.owner_station
+            self._start_legs(a)
+            log.info("%s: took over from %s (%d sub-tasks left)", a.task_id, msg.from_robot,
+                     sum(not s.done for s in msg.task.body))  # fmt: skip
+        reason = "" if ok else "not the winner of this round"
+        ack = TransferAck(auction_id=msg.auction_id, round=msg.round, robot=ag.id, ok=ok, reason=reason, t=ag.now)
+        ag.node.publish(keys.TRANSFER_ACK, ack, subject=msg.from_robot)
+
+    def timers(self) -> None:
+        """Re-send completions the owner has not confirmed (messages may be lost)."""
+        ag = self.agent
+        for task_id, final in list(self.finals.items()):
+            if ag.now - final.sent_at >= self.confirm_s:
+                if final.tries >= 30:
+                    del self.finals[task_id]
+                    continue
+                final.sent_at, final.tries = ag.now, final.tries + 1
+                ag.node.publish(keys.PROGRESS, final.progress, subject=final.owner)
+                ag.node.publish(keys.TASK_STATUS, final.status)
+
+
+def _finite(x: float) -> float:
+    return x if math.isfinite(x) else 0.0

@@ -1,0 +1,59 @@
+"""CallHelp: the recurrent help signal (seed 3.2.1) with the robot's id, position and reason.
+
+While help is needed the robot stands still and re-sends a ``HelpCall`` every ``period_s`` simulated
+seconds with a rising ``seq`` (and at once when the reason changes). The leaf stays RUNNING, so nothing
+after it in the tree runs.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+from protocol import keys
+from protocol.messages import HelpCall, HelpReason, Pose
+
+from .bt import RUNNING
+
+log = logging.getLogger("btfleet.robot.help")
+
+
+@dataclass
+class HelpSignal:
+    agent: object
+    period_s: float = 1.0
+    seq: int = 0
+    sent_at: float = -math.inf
+    reason: HelpReason | None = None
+    calls: int = 0
+
+    def call(self) -> int:
+        ag = self.agent
+        reason, text = ag.why or (HelpReason.OTHER, "")
+        ag.driver.stop()
+        if reason != self.reason or ag.now - self.sent_at >= self.period_s:
+            if reason != self.reason:
+                log.warning("calling for help: %s %s", reason.value, text)
+            self.reason, self.sent_at = reason, ag.now
+            self.seq += 1
+            self.calls += 1
+            pose = ag.platform.pose() if ag.platform.state is not None else Pose(x=0.0, y=0.0)
+            a = ag.assignment
+            msg = HelpCall(
+                robot=ag.id,
+                pose=Pose(x=pose.x, y=pose.y, theta=pose.theta),
+                reason=reason,
+                text=text,
+                task_id=a.task_id if a is not None else None,
+                battery_pct=ag.battery() if ag.platform.state is not None else 0.0,
+                seq=self.seq,
+                t=ag.now,
+            )
+            ag.node.publish(keys.HELP, msg)
+        return RUNNING
+
+    def halt(self) -> None:
+        if self.reason is not None:
+            log.info("no longer calling for help (%s)", self.reason.value)
+        self.reason = None

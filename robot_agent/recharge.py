@@ -1,0 +1,165 @@
+"""ReturnAndRecharge: reserve a dock at the nearest station with one free, drive there, dock and charge.
+
+The leaf never blocks: it returns SUCCESS while the robot is on its way or charging, so the tree goes on
+to negotiate (seed 3.2.1: a robot returning or docked still takes part in auctions). It returns FAILURE
+only when no dock can be reached (then CallHelp says why). When the tree stops ticking it (the robot won
+a task) ``cancel`` gives the dock back.
+
+Stations answer ``DockRequest`` with ``DockReservation`` (granted with the dock's position, queued, or
+denied); the request is re-sent until an answer comes. With no station process heard (``StationInfo``),
+the robot drives to a dock point of the map's nearest station without a reservation.
+
+On docking the return leg becomes a CID row and the CID's recharge check runs (retraining on the worker
+thread when more than 20 % of its rows are new); the retrained network is swapped in on undocking,
+waiting for the thread in lockstep runs so the swap happens at the same step every time.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+from protocol import keys
+from protocol.messages import DockAction, DockGrant, DockRequest, DockReservation, HelpReason
+
+from .bt import FAILURE, SUCCESS
+from .robot_cid import Leg
+
+log = logging.getLogger("btfleet.robot.recharge")
+
+Point = tuple[float, float]
+
+
+@dataclass
+class Recharger:
+    agent: object
+    resend_s: float = 1.0
+    answer_timeout_s: float = 5.0
+    dock_tolerance_m: float = 0.12
+    phase: str = "idle"  # idle, reserving, queued, driving, docked
+    station: str | None = None
+    dock: Point | None = None
+    reserved: bool = False
+    seq: int = 0
+    asked_at: float = -math.inf
+    first_asked: float = 0.0
+    refused: set[str] = field(default_factory=set)
+    leg: Leg | None = None
+    last_tick: int = -1
+    dockings: int = 0
+
+    @property
+    def active(self) -> bool:
+        return self.phase != "idle"
+
+    # The leaf ------------------------------------------------------------------------------------------
+    def tick(self) -> int:
+        ag = self.agent
+        self.last_tick = ag.tick_no
+        if ag.platform.docked():
+            if self.phase != "docked":
+                self._docked()
+            return SUCCESS
+        if self.phase == "docked":  # pushed off the dock: find one again
+            self.phase = "idle"
+        if self.phase == "idle" and not self._choose():
+            ag.why = (HelpReason.CANNOT_RETURN, "no station with a reachable dock")
+            return FAILURE
+        if self.phase in ("reserving", "queued"):
+            if ag.now - self.asked_at >= self.resend_s * (3 if self.phase == "queued" else 1):
+                self._request(DockAction.RESERVE)
+            if self.phase == "reserving" and ag.now - self.first_asked > self.answer_timeout_s:
+                log.warning("station %s does not answer dock requests; trying another", self.station)
+                self.refused.add(self.station)
+                self.phase = "idle"
+            return SUCCESS
+        if self.phase == "driving":
+            ag.driver.go(self.dock, self.dock_tolerance_m)
+            step = ag.drive()
+            if step.failed:
+                ag.why = (HelpReason.CANNOT_RETURN, f"cannot reach the dock of {self.station}: {step.reason}")
+                self.cancel()
+                return FAILURE
+        return SUCCESS
+
+    def cancel(self) -> None:
+        """The robot leaves for a task (or help): give the dock back; swap in a retrained CID on undocking."""
+        ag = self.agent
+        was_docked = self.phase == "docked"
+        if self.reserved and self.station is not None:
+            self._request(DockAction.RELEASE)
+        self.phase, self.reserved, self.dock, self.station, self.leg = "idle", False, None, None, None
+        self.refused.clear()
+        ag.driver.stop()
+        if was_docked:
+            ag.cid.swap(ag.now, wait=ag.lockstep)
+
+    # Choosing a dock -----------------------------------------------------------------------------------
+    def _choose(self) -> bool:
+        ag = self.agent
+        here = ag.position()
+        infos = {s: i for s, i in ag.stations.items() if s not in self.refused}
+        if infos:
+            free = {s: i for s, i in infos.items() if i.docks_free > 0} or infos
+            sid = self._nearest(here, {s: (i.pose.x, i.pose.y) for s, i in free.items()})
+            if sid is None:
+                return False
+            self.station, self.phase, self.first_asked = sid, "reserving", ag.now
+            self._request(DockAction.RESERVE)
+            self._start_leg(here, (free[sid].pose.x, free[sid].pose.y))
+            return True
+        sites = {s.id: s for s in ag.map_stations if s.docks and s.id not in self.refused}
+        sid = self._nearest(here, {s: (site.docks[0].x, site.docks[0].y) for s, site in sites.items()})
+        if sid is None:
+            return False
+        self.station, self.dock, self.phase = sid, (sites[sid].docks[0].x, sites[sid].docks[0].y), "driving"
+        log.info("no station heard: heading for dock 0 of %s at (%.2f, %.2f) unreserved", sid, *self.dock)
+        self._start_leg(here, self.dock)
+        return True
+
+    def _nearest(self, here: Point, targets: dict[str, Point]) -> str | None:
+        best = None
+        for sid, point in sorted(targets.items()):
+            route = self.agent.cid.route([here, point])
+            if route is not None and (best is None or route[0] < best[0]):
+                best = (route[0], sid)
+        return best[1] if best else None
+
+    def _start_leg(self, here: Point, target: Point) -> None:
+        ag = self.agent
+        self.leg = ag.cid.begin("virtual", here, target, ag.now, ag.battery(), ag.odometer())
+
+    def _request(self, action: DockAction) -> None:
+        ag = self.agent
+        self.seq += 1
+        self.asked_at = ag.now
+        req = DockRequest(robot=ag.id, station=self.station, action=action, seq=self.seq, t=ag.now)
+        ag.node.publish(keys.DOCK_REQUEST, req, subject=self.station)
+
+    def _docked(self) -> None:
+        ag = self.agent
+        self.phase = "docked"
+        self.dockings += 1
+        ag.driver.stop()
+        if self.leg is not None and ag.now > self.leg.t0:
+            ag.cid.store_row(self.leg.row(ag.now, ag.battery(), ag.odometer(), "finished", ag.position()))
+        self.leg = None
+        log.info("docked at %s (battery %.1f %%)", ag.platform.state.dock_station or self.station, ag.battery())
+        ag.cid.on_recharge()
+
+    # Inbox ---------------------------------------------------------------------------------------------
+    def on_reservation(self, msg: DockReservation) -> None:
+        if msg.station != self.station or self.phase not in ("reserving", "queued", "driving"):
+            return
+        if msg.status == DockGrant.GRANTED and msg.position is not None:
+            self.reserved, self.dock = True, (msg.position.x, msg.position.y)
+            if self.phase != "driving":
+                log.info("dock %s of %s granted at (%.2f, %.2f)", msg.dock, msg.station, *self.dock)
+            self.phase = "driving"
+        elif msg.status == DockGrant.QUEUED:
+            self.reserved, self.phase = True, "queued"
+        elif msg.status == DockGrant.DENIED:
+            log.info("station %s denied a dock: %s", msg.station, msg.reason)
+            self.refused.add(msg.station)
+            self.phase, self.reserved = "idle", False

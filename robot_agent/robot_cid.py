@@ -1,0 +1,185 @@
+"""The robot's use of its Context Information Database: bids, continue/return checks, rows, retraining.
+
+It ties the CID store, the current network (``ModelSlot``), the trainer thread and the planner together
+for the agent. Every decision reads ``slot.model`` once, so a retrained network swapped in meanwhile is
+never mixed with the old one. A ``Leg`` measures one stretch of work (a virtual task to a task start or
+a station, or the real task) from simulated time, battery and odometer, and becomes one CID row.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+from dataclasses import dataclass
+
+from .cid.bidding import BidResult, CheckResult, compute_bid, evaluate_leg
+from .cid.inference import ModelSlot
+from .cid.store import CIDStore, Row
+from .cid.trainer import Trainer, load_model
+
+log = logging.getLogger("btfleet.robot.cid")
+
+Point = tuple[float, float]
+
+
+@dataclass
+class Leg:
+    """One stretch of work being measured: where and when it began, and its estimated path."""
+
+    kind: str  # "real" or "virtual"
+    start: Point
+    goal: Point
+    t0: float
+    battery0: float
+    odometer0: float
+    d: float
+    np: int
+    requirements: tuple[str, ...] = ()
+
+    def row(self, t: float, battery: float, odometer: float, outcome: str, goal: Point | None = None) -> Row:
+        """The CID row of this leg ended now: dT minutes, dB %, V the average speed over it."""
+        duration = max(t - self.t0, 0.0)
+        speed = (odometer - self.odometer0) / duration if duration > 0 else 0.0
+        end = goal or self.goal
+        return Row(
+            xI=self.start[0],
+            yI=self.start[1],
+            xF=end[0],
+            yF=end[1],
+            np=self.np,
+            d=self.d,
+            B=self.battery0,
+            V=max(speed, 0.0),
+            dT=duration / 60.0,
+            dB=max(self.battery0 - battery, 0.0),
+            kind=self.kind,
+            outcome=outcome,
+            t=t,
+            TR=self.requirements,
+        )
+
+
+class RobotCID:
+    """One robot's CID: ``bid``, ``can_reach`` along a route, ``can_return``, ``begin``/``store`` rows."""
+
+    def __init__(
+        self,
+        planner,
+        *,
+        db: str = ":memory:",
+        arch: str = "default",
+        capabilities: tuple[str, ...] = (),
+        default_speed: float = 0.5,
+        threshold: float = 0.2,
+        min_rows: int = 20,
+        max_epochs: int = 100,
+        seed: int = 0,
+    ) -> None:
+        self.planner = planner
+        self.store = CIDStore(db)
+        self.slot = ModelSlot(load_model(self.store, arch))
+        self.trainer = Trainer(self.slot, self.store, threshold=threshold, min_rows=min_rows, max_epochs=max_epochs,
+                               seed=seed)  # fmt: skip
+        self.capabilities = tuple(capabilities)
+        #: The speed input of bids: the average speed of the last real task (seed 3.3.4).
+        self.avg_speed = default_speed
+        self.trained_at: float | None = None
+        self.rows_written = 0
+
+    def close(self) -> None:
+        self.store.close()
+
+    # Decisions ------------------------------------------------------------------------------------------
+    def bid(self, position: Point, battery: float, start: Point, goal: Point, requirements) -> BidResult:
+        """The BID for a task (three chained evaluations), with one model for all three."""
+        return compute_bid(
+            self.slot.model,
+            self.planner,
+            position=position,
+            battery=battery,
+            speed=self.avg_speed,
+            start=start,
+            goal=goal,
+            requirements=requirements,
+            capabilities=self.capabilities,
+        )
+
+    def route(self, points: list[Point]) -> tuple[float, int] | None:
+        """Length and segment count of the static path through ``points``, or None if a stretch is blocked."""
+        d, n = 0.0, 0
+        for a, b in itertools.pairwise(points):
+            if math.dist(a, b) < 1e-6:
+                continue
+            plan = self.planner.plan(a, b, dynamic=False)
+            if plan is None:
+                return None
+            d, n = d + plan.d, n + plan.np
+        return d, n
+
+    def can_reach(self, points: list[Point], battery: float, speed: float) -> CheckResult:
+        """CanContinue: one virtual task from the pose along the rest of the task; FB > 0 (seed 3.3.5)."""
+        route = self.route(points)
+        if route is None:
+            return CheckResult(False, -math.inf, math.inf, math.inf, "no path along the rest of the task")
+        leg = evaluate_leg(self.slot.model, "continue", route[0], route[1], battery, speed)
+        reason = "" if leg.final_battery > 0 else f"predicted final battery {leg.final_battery:.1f} %"
+        return CheckResult(leg.final_battery > 0, leg.final_battery, leg.dT, leg.dB, reason)
+
+    def can_return(self, position: Point, battery: float, speed: float, station: Point | None = None) -> CheckResult:
+        """CanReturn: one virtual task to ``station`` (default: the nearest by path); FB > 0."""
+        if station is None:
+            home = self.planner.nearest_station(position)
+            if home is None:
+                return CheckResult(False, -math.inf, math.inf, math.inf, "no path to any station")
+            d, n = home.plan.d, home.plan.np
+        else:
+            route = self.route([position, station])
+            if route is None:
+                return CheckResult(False, -math.inf, math.inf, math.inf, "no path to the station")
+            d, n = route
+        leg = evaluate_leg(self.slot.model, "return", d, n, battery, speed)
+        reason = "" if leg.final_battery > 0 else f"predicted final battery {leg.final_battery:.1f} %"
+        return CheckResult(leg.final_battery > 0, leg.final_battery, leg.dT, leg.dB, reason)
+
+    def predict(self, d: float, np_: int, battery: float, speed: float) -> tuple[float, float]:
+        return self.slot.model.predict(d, np_, battery, speed)
+
+    # Rows ----------------------------------------------------------------------------------------------
+    def begin(self, kind: str, start: Point, goal: Point, t: float, battery: float, odometer: float,
+              requirements=(), via: list[Point] | None = None) -> Leg:  # fmt: skip
+        """Start measuring a leg; its d and np come from the static plan now (the CID's estimate)."""
+        route = self.route([start, *(via or []), goal]) or (math.dist(start, goal), 1)
+        return Leg(kind, start, goal, t, battery, odometer, route[0], route[1], tuple(requirements))
+
+    def store_row(self, row: Row) -> None:
+        how = self.store.add(row)
+        self.rows_written += 1
+        log.info(
+            "CID row %s (%s %s): d %.1f m, np %d, B %.1f %%, V %.2f m/s -> dT %.3f min, dB %.2f %%",
+            how, row.kind, row.outcome, row.d, row.np, row.B, row.V, row.dT, row.dB,
+        )  # fmt: skip
+
+    # Retraining ----------------------------------------------------------------------------------------
+    def on_recharge(self) -> bool:
+        """The recharge check (seed 3.3.6): start retraining on the worker thread if > 20 % rows are new."""
+        started = self.trainer.on_recharge()
+        if started:
+            log.info("retraining the CID on %d rows (%.0f %% new)", self.store.count(), 100 * self.store.new_fraction())
+        return started
+
+    def swap(self, t: float, wait: bool) -> bool:
+        """Swap a finished retraining in (``wait``: join the thread first, for a deterministic step)."""
+        if not self.trainer.swap_if_ready(wait=wait):
+            if self.trainer.last_error:
+                log.warning("CID retraining failed: %s", self.trainer.last_error)
+                self.trainer.last_error = ""
+            return False
+        self.trained_at = t
+        r = self.trainer.last_report
+        if r is not None:
+            log.info(
+                "CID retrained on %d rows in %d epochs: test MAE dT %.3f -> %.3f min, dB %.3f -> %.3f %%",
+                r.rows, r.epochs, r.test_mae_before[0], r.test_mae_after[0], r.test_mae_before[1], r.test_mae_after[1],
+            )  # fmt: skip
+        return True

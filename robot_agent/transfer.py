@@ -1,0 +1,257 @@
+"""TransferTask: a robot that cannot continue becomes the auctioneer of a new round of its task.
+
+The round's task is the rest of the task: its start moved to where the robot is, done sub-tasks kept
+done, and, when the robot carries a payload, a ``handover`` sub-task to meet it and the requirement
+``handover`` (the ability to take a package from another robot, seed 3.2.1). The flow:
+
+announce (round r+1) -> bids until the deadline or every live robot answered -> award to the lowest
+finite BID (re-sent until acknowledged, then the next bidder) -> ``TaskTransfer`` with the task (re-sent
+until ``TransferAck``) -> with a payload, wait until the taker reports the handover done -> free.
+
+The owner station follows the round from the announcement and the taker's reports. A round with no
+taker fails: TransferTask returns FAILURE (CallHelp says why) and tries a new round after ``retry_s``.
+When the transfer starts, the leg under way is stored in the CID as ``transferred``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import msgspec
+
+from protocol import keys
+from protocol.messages import (
+    AuctionAnnouncement,
+    Award,
+    AwardAck,
+    Bid,
+    BidKind,
+    Handover,
+    HelpReason,
+    Point,
+    Task,
+    TaskState,
+    TaskStatus,
+    TaskTransfer,
+    TransferAck,
+)
+
+from .bt import FAILURE, RUNNING, SUCCESS
+
+log = logging.getLogger("btfleet.robot.transfer")
+
+HANDOVER = "handover"
+
+
+@dataclass
+class TransferConfig:
+    bid_window_s: float = 2.0
+    resend_s: float = 0.5
+    award_attempts: int = 6
+    transfer_attempts: int = 10
+    handover_timeout_s: float = 120.0
+    retry_s: float = 5.0
+
+
+@dataclass
+class _Round:
+    auction_id: str
+    round: int
+    task: Task
+    handover: bool
+    deadline: float
+    expected: frozenset[str]
+    bids: dict[str, Bid] = field(default_factory=dict)
+    ranking: list[tuple[float, str]] | None = None
+    declined: set[str] = field(default_factory=set)
+    winner: str | None = None
+    phase: str = "collecting"  # collecting, awarding, sending, handing_over
+    sent_at: float = -math.inf
+    attempts: int = 0
+    handover_index: int = -1
+    acked_at: float = 0.0
+
+
+class Transfer:
+    """The TransferTask leaf's state; at most one round at a time."""
+
+    def __init__(self, agent, config: TransferConfig | None = None) -> None:
+        self.agent = agent
+        self.cfg = config or TransferConfig()
+        self.round: _Round | None = None
+        self.failed_until = -math.inf
+        self.failures = 0
+        self.transfers = 0
+        self._last_failure = ""
+
+    # The leaf -----------------------------------------------------------------------------------------
+    def tick(self) -> int:
+        ag = self.agent
+        a = ag.assignment
+        if a is None or a.task is None:
+            return FAILURE
+        if self.round is None:
+            if ag.now < self.failed_until:
+                ag.why = (HelpReason.TRANSFER_FAILED, self._last_failure)
+                return FAILURE
+            self._open(a)
+        r = self.round
+        if r.phase == "collecting" and (ag.now >= r.deadline or (r.bids and r.expected <= set(r.bids))):
+            self._close(r)
+        if r.phase == "awarding" and ag.now - r.sent_at >= self.cfg.resend_s:
+            if r.attempts >= self.cfg.award_attempts:
+                r.declined.add(r.winner)
+                self._next(r, f"no acknowledgement from {r.winner}")
+            else:
+                self._send_award(r)
+        if r.phase == "sending" and ag.now - r.sent_at >= self.cfg.resend_s:
+            if r.attempts >= self.cfg.transfer_attempts:
+                self._fail(f"{r.winner} never confirmed the TaskTransfer")
+            else:
+                self._send_transfer(r)
+        if r.phase == "handing_over" and ag.now - r.acked_at > self.cfg.handover_timeout_s:
+            log.warning("%s: %s did not take the payload within %g s; freeing anyway", r.auction_id, r.winner,
+                        self.cfg.handover_timeout_s)  # fmt: skip
+            self._done(r)
+        if self.round is None:
+            return SUCCESS if ag.transferred else FAILURE
+        return RUNNING
+
+    def halt(self) -> None:
+        """CanContinue holds again (e.g. charging while waiting): the round is abandoned, the task kept."""
+        if self.round is not None and self.round.phase in ("collecting", "awarding"):
+            log.info("%s: transfer abandoned, the robot can continue", self.round.auction_id)
+            self.round = None
+
+    # Opening and closing --------------------------------------------------------------------------------
+    def remaining_task(self, task: Task, here: tuple[float, float], carrying: str | None) -> tuple[Task, bool, int]:
+        """The rest of ``task`` for a new holder: start here, done stays done, a handover when carrying."""
+        body = list(task.body)
+        requirements = list(task.header.requirements)
+        index = -1
+        if carrying:
+            index = next((k for k, s in enumerate(body) if not s.done), len(body))
+            body.insert(index, Handover(from_robot=self.agent.id, x=here[0], y=here[1], item=carrying))
+            if HANDOVER not in requirements:
+                requirements.append(HANDOVER)
+        ag = self.agent
+        header = msgspec.structs.replace(
+            task.header,
+            start=Point(x=here[0], y=here[1]),
+            auctioneer=ag.id,
+            auctioneer_role="robot",
+            reply_key=ag.node.keys.any_speaker(keys.BID, subject=ag.id),
+            requirements=requirements,
+        )
+        return Task(header=header, body=body), bool(carrying), index
+
+    def _open(self, a) -> None:
+        ag = self.agent
+        ag.executor.store_partial("transferred")
+        n = a.round + 1 + self.failures
+        task, handover, index = self.remaining_task(a.task, ag.position(), ag.carrying)
+        auction_id = f"{a.task_id}/r{n}"
+        expected = frozenset(r for r in ag.alive_robots if r != ag.id)
+        self.round = _Round(auction_id, n, task, handover, ag.now + self.cfg.bid_window_s, expected,
+                            handover_index=index)  # fmt: skip
+        ann = AuctionAnnouncement(auction_id=auction_id, round=n, auctioneer=ag.id, task=task.header,
+                                  deadline=self.round.deadline, t=ag.now)  # fmt: skip
+        ag.node.publish(keys.ANNOUNCE, ann)
+        ag.executor.report(TaskState.TRANSFERRING, f"cannot continue: {ag.continue_reason}")
+        log.info("transferring %s in round %d (%d sub-tasks left%s)", a.task_id, n,
+                 sum(not s.done for s in task.body), ", with handover" if handover else "")  # fmt: skip
+
+    def _close(self, r: _Round) -> None:
+        finite = [(b.value, b.robot) for b in r.bids.values() if b.kind == BidKind.BID and math.isfinite(b.value)]
+        r.ranking = sorted(finite)
+        self._next(r, "")
+
+    def _next(self, r: _Round, why: str) -> None:
+        for _value, robot in r.ranking or []:
+            if robot not in r.declined and robot in self.agent.alive_robots:
+                r.winner, r.phase, r.attempts, r.sent_at = robot, "awarding", 0, -math.inf
+                self._send_award(r)
+                return
+        answers = f"{len(r.bids)} answer(s), none finite" if r.bids else "no answer"
+        self._fail(f"round {r.round}: {why + '; ' if why else ''}{answers}")
+
+    def _fail(self, why: str) -> None:
+        log.warning("transfer failed: %s", why)
+        self._last_failure = f"transfer failed: {why}"
+        self.agent.why = (HelpReason.TRANSFER_FAILED, self._last_failure)
+        self.failures += 1
+        self.failed_until = self.agent.now + self.cfg.retry_s
+        self.round = None
+
+    def _done(self, r: _Round) -> None:
+        ag = self.agent
+        log.info("%s handed over to %s", r.auction_id, r.winner)
+        if r.handover:
+            ag.carrying = None
+        self.transfers += 1
+        self.failures = 0
+        self.round = None
+        ag.transferred = True
+        ag.release(f"transferred to {r.winner}")
+
+    # Sending -----------------------------------------------------------------------------------------
+    def _send_award(self, r: _Round) -> None:
+        ag = self.agent
+        r.attempts += 1
+        r.sent_at = ag.now
+        fields = {"task": r.task} if "task" in Award.__struct_fields__ else {}
+        value = r.bids[r.winner].value
+        award = Award(auction_id=r.auction_id, round=r.round, task_id=r.task.header.id, robot=r.winner,
+                      auctioneer=ag.id, value=value, attempt=r.attempts, t=ag.now, **fields)  # fmt: skip
+        ag.node.publish(keys.AWARD, award, subject=r.winner)
+
+    def _send_transfer(self, r: _Round) -> None:
+        ag = self.agent
+        r.attempts += 1
+        r.sent_at = ag.now
+        here = ag.position()
+        msg = TaskTransfer(auction_id=r.auction_id, round=r.round, from_robot=ag.id, to_robot=r.winner, task=r.task,
+                           handover_required=r.handover, handover_point=Point(x=here[0], y=here[1]) if r.handover
+                           else None, t=ag.now)  # fmt: skip
+        ag.node.publish(keys.TRANSFER, msg, subject=r.winner)
+
+    # Inbox -------------------------------------------------------------------------------------------
+    def on_bid(self, bid: Bid) -> None:
+        r = self.round
+        if r is not None and r.phase == "collecting" and bid.auction_id == r.auction_id and bid.t <= r.deadline:
+            r.bids.setdefault(bid.robot, bid)
+
+    def on_ack(self, ack: AwardAck) -> None:
+        r = self.round
+        if r is None or r.phase != "awarding" or ack.auction_id != r.auction_id or ack.robot != r.winner:
+            return
+        if ack.accept:
+            r.phase, r.attempts, r.sent_at = "sending", 0, -math.inf
+            self._send_transfer(r)
+        else:
+            r.declined.add(ack.robot)
+            self._next(r, f"{ack.robot} declined: {ack.reason}")
+
+    def on_transfer_ack(self, ack: TransferAck) -> None:
+        r = self.round
+        if r is None or r.phase != "sending" or ack.auction_id != r.auction_id or ack.robot != r.winner:
+            return
+        if not ack.ok:
+            r.declined.add(ack.robot)
+            self._next(r, f"{ack.robot} refused the transfer: {ack.reason}")
+            return
+        r.acked_at = self.agent.now
+        if r.handover:
+            r.phase = "handing_over"
+        else:
+            self._done(r)
+
+    def on_status(self, status: TaskStatus, role: str, speaker: str) -> None:
+        """The taker's reports: the payload changed hands once its handover sub-task is done."""
+        r = self.round
+        if r is None or r.phase != "handing_over" or role != "robot" or speaker != r.winner:
+            return
+        if status.round == r.round and status.done_subtasks > r.handover_index:
+            self._done(r)
