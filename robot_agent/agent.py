@@ -306,9 +306,19 @@ class RobotAgent:
         elif topic is keys.DOCK:
             self.recharger.on_reservation(msg)
         elif topic is keys.STATION_INFO:
-            self.stations[msg.station] = msg
+            self._station_info(msg)
         elif topic is keys.BT_TREE:
             self._serve_tree(env)
+
+    def _station_info(self, info) -> None:
+        """A station's pose and free docks; a station the map does not show becomes a return target too."""
+        self.stations[info.station] = info
+        where = (info.pose.x, info.pose.y)
+        known = self.planner.stations.get(info.station)
+        if known is None or math.dist(known, where) > 0.05:
+            self.planner.stations[info.station] = where
+            self.planner._fields.pop(info.station, None)  # its distance field is recomputed on demand
+            self._checks.pop("return", None)
 
     def _serve_tree(self, env: Envelope) -> None:
         request: BtTreeRequest = env.msg

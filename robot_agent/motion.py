@@ -33,6 +33,14 @@ class MotionLimits:
     horizon_s: float = 1.5
     stuck_after_s: float = 6.0
     backoff_s: float = 1.5
+    #: Something this close to the robot's surface is coming at it: move away (people and carts
+    #: do not avoid robots, so standing still is not safe).
+    escape_gap: float = 0.1
+    escape_v: float = 0.3
+    #: Small things (people, carts, robots) may move: keep this much more away from them.
+    dynamic_margin: float = 0.35
+    #: A scan segment shorter than this is a small thing, not a wall.
+    small_blob_m: float = 0.9
 
 
 def wrap(angle: float) -> float:
@@ -75,6 +83,31 @@ def scan_points(scan: RangeScan) -> np.ndarray:
     return np.column_stack((ranges[hit] * np.cos(angles[hit]), ranges[hit] * np.sin(angles[hit])))
 
 
+def small_blobs(scan: RangeScan, small_blob_m: float = 0.9, jump_m: float = 0.3) -> np.ndarray:
+    """For each hit ray (in ``scan_points`` order), whether it belongs to a short scan segment.
+
+    Consecutive hit rays whose ranges differ by less than ``jump_m`` form a segment; a segment whose
+    ends are closer than ``small_blob_m`` is something small that may move, not a wall.
+    """
+    ranges = np.asarray(scan.ranges, dtype=float)
+    if ranges.size == 0:
+        return np.zeros(0, dtype=bool)
+    angles = scan.angle_min + scan.angle_increment * np.arange(ranges.size)
+    hit = ranges < scan.range_max * 0.999
+    xs, ys = ranges * np.cos(angles), ranges * np.sin(angles)
+    small = np.zeros(ranges.size, dtype=bool)
+    start = None
+    for i in range(ranges.size + 1):
+        joined = i < ranges.size and hit[i] and start is not None and abs(ranges[i] - ranges[i - 1]) < jump_m
+        if start is not None and not joined:
+            if math.hypot(xs[i - 1] - xs[start], ys[i - 1] - ys[start]) < small_blob_m:
+                small[start:i] = True
+            start = None
+        if i < ranges.size and hit[i] and start is None:
+            start = i
+    return small[hit]
+
+
 def _trajectory(v: float, w: float, horizon: float, steps: int = 6) -> np.ndarray:
     t = np.linspace(horizon / steps, horizon, steps)
     if abs(w) < 1e-6:
@@ -82,25 +115,62 @@ def _trajectory(v: float, w: float, horizon: float, steps: int = 6) -> np.ndarra
     return np.column_stack((v / w * np.sin(w * t), v / w * (1 - np.cos(w * t))))
 
 
-def min_clearance(points: np.ndarray, v: float, w: float, horizon: float) -> float:
-    """Smallest distance from the arc of (v, w) over ``horizon`` to any scan point (robot frame)."""
+def min_clearance(points: np.ndarray, v: float, w: float, horizon: float, extra: np.ndarray | None = None) -> float:
+    """Smallest distance from the arc of (v, w) over ``horizon`` to any scan point (robot frame),
+    less ``extra`` metres per point (the margin kept from things that may move)."""
     if points.shape[0] == 0:
         return math.inf
     traj = _trajectory(v, w, horizon)
     d = np.linalg.norm(points[None, :, :] - traj[:, None, :], axis=2)
+    if extra is not None:
+        d = d - extra[None, :]
     return float(d.min())
 
 
+def escape(points: np.ndarray, limits: MotionLimits, extra: np.ndarray | None = None) -> tuple[float, float] | None:
+    """A straight move away from a point closer than ``radius + escape_gap`` (plus its ``extra``), or None.
+
+    The move (forwards or backwards, whichever leads away) must keep clear of everything else the scan
+    sees for the next 0.6 s; if both ways are blocked the robot stays put.
+    """
+    if points.shape[0] == 0:
+        return None
+    dist = np.linalg.norm(points, axis=1)
+    gap = dist - (extra if extra is not None else 0.0)
+    i = int(gap.argmin())
+    if gap[i] > limits.radius + limits.escape_gap:
+        return None
+    near = points[i]
+    others = points[np.linalg.norm(points - near, axis=1) > 0.7]
+    away = -limits.escape_v if near[0] > 0 else limits.escape_v
+    for v in (away, -away):
+        if (v > 0) == (near[0] > 0):  # towards the thing: only if it is beside the robot, not ahead/behind
+            if abs(near[0]) > 0.5 * dist[i]:
+                continue
+        if min_clearance(others, v, 0.0, 0.6) > limits.radius + 0.05:
+            return v, 0.0
+    return 0.0, 0.0
+
+
 def avoid(
-    wish: tuple[float, float], current: tuple[float, float], points: np.ndarray, limits: MotionLimits, dt: float
+    wish: tuple[float, float],
+    current: tuple[float, float],
+    points: np.ndarray,
+    limits: MotionLimits,
+    dt: float,
+    extra: np.ndarray | None = None,
 ) -> tuple[float, float]:
     """The admissible (v, w) nearest the wish whose arc stays ``radius + clearance`` from every point.
 
-    Candidates are limited by acceleration from the current velocity (the dynamic window); if none is
-    safe the robot turns in place towards open space, or stops.
+    Something very close is escaped from first (``escape``). Candidates are limited by acceleration
+    from the current velocity (the dynamic window); if none is safe the robot turns in place towards
+    open space, or stops.
     """
+    fled = escape(points, limits, extra)
+    if fled is not None:
+        return fled
     safe = limits.radius + limits.clearance
-    if min_clearance(points, wish[0], wish[1], limits.horizon_s) > safe:
+    if min_clearance(points, wish[0], wish[1], limits.horizon_s, extra) > safe:
         return wish
     dv = limits.max_acc * max(dt, 0.05) * 4
     vs = np.clip(np.linspace(current[0] - dv, current[0] + dv, 7), 0.0, limits.max_v)
@@ -108,7 +178,7 @@ def avoid(
     best, best_cost = (0.0, 0.0), math.inf
     for v in np.unique(vs):
         for w in ws:
-            gap = min_clearance(points, float(v), float(w), limits.horizon_s)
+            gap = min_clearance(points, float(v), float(w), limits.horizon_s, extra)
             if gap <= safe:
                 continue
             cost = abs(v - wish[0]) / limits.max_v + 0.5 * abs(w - wish[1]) / limits.max_w - 0.2 * min(gap, 2.0)
@@ -160,7 +230,8 @@ class PathFollower:
             return FollowResult(-0.1, 0.0)
         self.index, cx, cy = carrot(self.path, self.index, pose.x, pose.y, self.limits.lookahead)
         wish = pure_pursuit(pose, (cx, cy), self.limits)
-        v, w = avoid(wish, velocity, scan_points(scan), self.limits, dt)
+        extra = small_blobs(scan, self.limits.small_blob_m) * self.limits.dynamic_margin
+        v, w = avoid(wish, velocity, scan_points(scan), self.limits, dt, extra)
         return FollowResult(v, w)
 
     def _track_progress(self, pose: Pose, t: float) -> None:

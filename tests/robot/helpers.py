@@ -1,0 +1,182 @@
+"""A scripted station for robot tests: announces tasks, awards them, and records what robots say.
+
+It is a real Zenoh client speaking as ``station/<id>`` (without a liveliness token, so a lockstep world
+does not wait for it). It follows the station's message flow: announce -> bids -> award (carrying the
+task when the protocol has the field) re-sent until acknowledged -> progress and completion, which it
+confirms with a TaskStatus as a station does.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+from protocol import keys
+from protocol.keys import WORLD_ID
+from protocol.messages import (
+    AuctionAnnouncement,
+    Award,
+    AwardAck,
+    Bid,
+    BtStatus,
+    Clock,
+    GoTo,
+    HelpCall,
+    Point,
+    RobotInfo,
+    SubTask,
+    Task,
+    TaskHeader,
+    TaskProgress,
+    TaskState,
+    TaskStatus,
+)
+from protocol.transport import Envelope, Node, TransportSettings
+
+
+@dataclass
+class Heard:
+    bids: list[Bid] = field(default_factory=list)
+    acks: list[AwardAck] = field(default_factory=list)
+    progress: list[TaskProgress] = field(default_factory=list)
+    statuses: list[tuple[str, TaskStatus]] = field(default_factory=list)
+    helps: list[HelpCall] = field(default_factory=list)
+    infos: list[RobotInfo] = field(default_factory=list)
+    announces: list[tuple[str, AuctionAnnouncement]] = field(default_factory=list)
+    bt: list[BtStatus] = field(default_factory=list)
+
+
+class ScriptedStation:
+    def __init__(self, endpoint: str, fleet: str, sid: str = "s1") -> None:
+        self.id = sid
+        self.node = Node(TransportSettings(mode="client", connect=[endpoint]), fleet, "station", sid)
+        k = self.node.keys
+        self.node.subscribe(
+            [
+                k.key(keys.CLOCK, WORLD_ID),
+                k.any_speaker(keys.BID, subject=sid),
+                k.any_speaker(keys.AWARD_ACK, subject=sid),
+                k.any_speaker(keys.PROGRESS, subject=sid),
+                k.any_speaker(keys.TASK_STATUS, role="robot"),
+                k.any_speaker(keys.HELP),
+                k.any_speaker(keys.ROBOT_INFO),
+                k.any_speaker(keys.ANNOUNCE, role="robot"),
+                k.any_speaker(keys.BT_STATUS),
+            ]
+        )
+        self.heard = Heard()
+        self.clock: Clock | None = None
+        self.counter = 0
+
+    def close(self) -> None:
+        self.node.close()
+
+    @property
+    def now(self) -> float:
+        return self.clock.t if self.clock else 0.0
+
+    def poll(self, timeout: float = 0.0) -> None:
+        if timeout:
+            self.node.inbox.wait(timeout)
+        for item in self.node.inbox.drain():
+            if not isinstance(item, Envelope):
+                continue
+            m, h = item.msg, self.heard
+            if isinstance(m, Clock):
+                if self.clock is None or m.step > self.clock.step:
+                    self.clock = m
+            elif isinstance(m, Bid):
+                h.bids.append(m)
+            elif isinstance(m, AwardAck):
+                h.acks.append(m)
+            elif isinstance(m, TaskProgress):
+                h.progress.append(m)
+                if m.state == TaskState.COMPLETED:  # confirm, as the owner station does
+                    self._status(m.task_id, TaskState.COMPLETED, m.robot, m.round)
+            elif isinstance(m, TaskStatus):
+                h.statuses.append((item.parts.speaker, m))
+            elif isinstance(m, HelpCall):
+                h.helps.append(m)
+            elif isinstance(m, RobotInfo):
+                h.infos.append(m)
+            elif isinstance(m, AuctionAnnouncement):
+                h.announces.append((item.parts.speaker, m))
+            elif isinstance(m, BtStatus):
+                h.bt.append(m)
+
+    def wait(self, predicate, timeout: float = 30.0, what: str = "condition"):
+        deadline = time.monotonic() + timeout
+        while True:
+            self.poll()
+            value = predicate()
+            if value:
+                return value
+            if time.monotonic() > deadline:
+                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+            self.poll(0.02)
+
+    # Tasks --------------------------------------------------------------------------------------------
+    def task(
+        self, start: tuple[float, float], goal: tuple[float, float], body: list[SubTask] | None = None, **header
+    ) -> Task:
+        self.counter += 1
+        h = TaskHeader(
+            id=f"{self.id}-{self.counter:04d}",
+            auctioneer=self.id,
+            reply_key=self.node.keys.any_speaker(keys.BID, subject=self.id),
+            owner_station=self.id,
+            start=Point(x=start[0], y=start[1]),
+            goal=Point(x=goal[0], y=goal[1]),
+            created=self.now,
+            **header,
+        )
+        return Task(header=h, body=body or [GoTo(x=start[0], y=start[1]), GoTo(x=goal[0], y=goal[1])])
+
+    def announce(self, task: Task, round_: int = 1, window_s: float = 1000.0) -> str:
+        auction_id = f"{task.header.id}/r{round_}"
+        ann = AuctionAnnouncement(
+            auction_id=auction_id, round=round_, auctioneer=self.id, task=task.header, deadline=self.now + window_s,
+            t=self.now,
+        )  # fmt: skip
+        self.node.publish(keys.ANNOUNCE, ann)
+        return auction_id
+
+    def bid_of(self, auction_id: str, robot: str) -> Bid | None:
+        self.poll()
+        return next((b for b in self.heard.bids if b.auction_id == auction_id and b.robot == robot), None)
+
+    def wait_bid(self, auction_id: str, robot: str, timeout: float = 20.0) -> Bid:
+        return self.wait(lambda: self.bid_of(auction_id, robot), timeout, f"{robot}'s bid for {auction_id}")
+
+    def award(self, task: Task, robot: str, round_: int = 1, timeout: float = 20.0) -> AwardAck:
+        """Award until the robot answers (re-sent every 0.2 s wall, as a lossy link would need)."""
+        auction_id = f"{task.header.id}/r{round_}"
+        extra = {"task": task} if "task" in Award.__struct_fields__ else {}
+        deadline = time.monotonic() + timeout
+        attempt = 0
+        while time.monotonic() < deadline:
+            attempt += 1
+            award = Award(auction_id=auction_id, round=round_, task_id=task.header.id, robot=robot, auctioneer=self.id,
+                          attempt=attempt, t=self.now, **extra)  # fmt: skip
+            self.node.publish(keys.AWARD, award, subject=robot)
+            end = time.monotonic() + 0.2
+            while time.monotonic() < end:
+                self.poll(0.02)
+                ack = next((a for a in self.heard.acks if a.auction_id == auction_id and a.robot == robot), None)
+                if ack is not None:
+                    return ack
+        raise AssertionError(f"{robot} never acknowledged {auction_id}")
+
+    def completed(self, task_id: str) -> TaskProgress | None:
+        return next((p for p in self.heard.progress if p.task_id == task_id and p.state == TaskState.COMPLETED), None)
+
+    def wait_completed(self, task_id: str, timeout: float = 60.0) -> TaskProgress:
+        return self.wait(lambda: self.completed(task_id), timeout, f"completion of {task_id}")
+
+    def _status(self, task_id: str, state: TaskState, robot: str, round_: int) -> None:
+        self.node.publish(
+            keys.TASK_STATUS,
+            TaskStatus(
+                task_id=task_id, state=state, station=self.id, robot=robot, round=round_, progress=1.0, t=self.now
+            ),  # fmt: skip
+        )
