@@ -144,9 +144,9 @@ def escape(points: np.ndarray, limits: MotionLimits, extra: np.ndarray | None = 
     others = points[np.linalg.norm(points - near, axis=1) > 0.7]
     away = -limits.escape_v if near[0] > 0 else limits.escape_v
     for v in (away, -away):
-        if (v > 0) == (near[0] > 0):  # towards the thing: only if it is beside the robot, not ahead/behind
-            if abs(near[0]) > 0.5 * dist[i]:
-                continue
+        # Towards the thing only if it is beside the robot, not ahead or behind.
+        if (v > 0) == (near[0] > 0) and abs(near[0]) > 0.5 * dist[i]:
+            continue
         if min_clearance(others, v, 0.0, 0.6) > limits.radius + 0.05:
             return v, 0.0
     return 0.0, 0.0

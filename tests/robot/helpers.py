@@ -178,5 +178,5 @@ class ScriptedStation:
             keys.TASK_STATUS,
             TaskStatus(
                 task_id=task_id, state=state, station=self.id, robot=robot, round=round_, progress=1.0, t=self.now
-            ),  # fmt: skip
+            ),
         )
