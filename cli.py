@@ -12,8 +12,11 @@ import typer
 
 from protocol import options
 from protocol.cli import app as protocol_app
+from protocol.launch import cli as launch_cli
 from robot_agent import cli as robot_cli
 from robot_agent.bt.cli import app as bt_app
+from robot_agent.cid.cli import app as cid_app
+from station import cli as station_cli
 from world_server import cli as world_cli
 
 app = typer.Typer(
@@ -25,6 +28,11 @@ app = typer.Typer(
 app.add_typer(protocol_app, name="protocol")
 app.add_typer(bt_app, name="bt")
 app.command("world")(world_cli.world)
+launch_cli.register(app)  # up, ps, logs, down
+app.add_typer(cid_app, name="cid")
+app.command("station")(station_cli.station)
+app.add_typer(station_cli.tasks_app, name="tasks")
+app.add_typer(station_cli.help_app, name="help")
 app.command("robot")(robot_cli.robot)
 
 
@@ -34,13 +42,21 @@ def router(
     connect: options.Connect = None,
     log_level: options.LogLevel = "INFO",
     log_json: options.LogJson = False,
+    config: Annotated[
+        str | None, typer.Option("--config", help="Zenoh JSON5 configuration (TLS, access control): see deploy/.")
+    ] = None,
 ) -> None:
     """Run a Zenoh router (listens on tcp/127.0.0.1:7447 unless told otherwise)."""
     from protocol.logs import setup_logging
     from protocol.router import run_router
+    from protocol.transport import TransportError
 
     setup_logging("router", log_level, log_json)
-    run_router(listen or [], connect or [])
+    try:
+        run_router(listen or [], connect or [], config_file=config)
+    except TransportError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
 
 
 @app.command("version")

@@ -23,6 +23,7 @@ import zenoh
 
 from .codec import ProtocolError, decode, encode
 from .keys import KeyGrammarError, KeyParts, Keys, Topic
+from .loss import loss_filter_from_env
 from .messages import Message
 
 log = logging.getLogger("btfleet.transport")
@@ -42,7 +43,7 @@ def _split(value: str | None) -> list[str]:
 @dataclass
 class TransportSettings:
     """How a process joins Zenoh. ``from_env`` reads ``BTFLEET_MODE``, ``BTFLEET_CONNECT``,
-    ``BTFLEET_LISTEN``, ``BTFLEET_MULTICAST`` and ``BTFLEET_LEASE_MS``."""
+    ``BTFLEET_LISTEN``, ``BTFLEET_MULTICAST``, ``BTFLEET_LEASE_MS`` and ``BTFLEET_ZENOH_CONFIG``."""
 
     mode: str = "client"
     connect: list[str] = field(default_factory=list)
@@ -50,6 +51,9 @@ class TransportSettings:
     multicast: bool = False
     #: Transport lease in ms: how long a hung peer stays "alive". Zenoh's default is 10 s.
     lease_ms: int | None = None
+    #: A Zenoh JSON5 configuration file to start from (TLS certificates, access control); the
+    #: settings above override it. See deploy/zenoh-router.json5 and deploy/zenoh-client.json5.
+    config_file: str | None = None
 
     @classmethod
     def from_env(cls, env: dict[str, str] | None = None, **overrides: Any) -> TransportSettings:
@@ -60,6 +64,7 @@ class TransportSettings:
             listen=_split(env.get("BTFLEET_LISTEN")),
             multicast=env.get("BTFLEET_MULTICAST", "0").lower() in ("1", "true", "yes", "on"),
             lease_ms=int(env["BTFLEET_LEASE_MS"]) if env.get("BTFLEET_LEASE_MS") else None,
+            config_file=env.get("BTFLEET_ZENOH_CONFIG") or None,
         )
         for name, value in overrides.items():
             if value not in (None, [], ()):
@@ -83,12 +88,15 @@ class TransportSettings:
             env["BTFLEET_LISTEN"] = ",".join(self.listen)
         if self.lease_ms:
             env["BTFLEET_LEASE_MS"] = str(self.lease_ms)
+        if self.config_file:
+            env["BTFLEET_ZENOH_CONFIG"] = self.config_file
         return env
 
     def zenoh_config(self) -> zenoh.Config:
         self.validate()
-        connect = self.connect or ([DEFAULT_ROUTER] if self.mode == "client" else [])
-        cfg = zenoh.Config()
+        # A configuration file may name its own endpoints: then there is no default router.
+        connect = self.connect or ([DEFAULT_ROUTER] if self.mode == "client" and not self.config_file else [])
+        cfg = self._base_config()
         cfg.insert_json5("mode", json.dumps(self.mode))
         cfg.insert_json5("scouting/multicast/enabled", json.dumps(self.multicast))
         # Without this a session waits 500 ms for scouting before it opens.
@@ -104,6 +112,14 @@ class TransportSettings:
             cfg.insert_json5("transport/link/tx/lease", str(self.lease_ms))
             cfg.insert_json5("transport/link/tx/keep_alive", "4")
         return cfg
+
+    def _base_config(self) -> zenoh.Config:
+        if not self.config_file:
+            return zenoh.Config()
+        try:
+            return zenoh.Config.from_file(self.config_file)
+        except (zenoh.ZError, OSError, ValueError) as exc:
+            raise TransportError(f"bad Zenoh configuration file {self.config_file}: {exc}") from exc
 
 
 def open_session(settings: TransportSettings) -> zenoh.Session:
@@ -232,7 +248,8 @@ class Node:
         self._declared: list[Any] = []
         self._publishers: dict[str, Any] = {}
         #: Test-only hook: called with (key, payload); returning False drops the message.
-        self.send_filter: Callable[[str, bytes], bool] | None = None
+        #: ``BTFLEET_TEST_LOSS`` installs a seeded loss filter here (protocol.loss).
+        self.send_filter: Callable[[str, bytes], bool] | None = loss_filter_from_env(f"{role}/{id_}")
 
     def key(self, topic: Topic, subject: str | None = None) -> str:
         role = self.role if self.role in topic.roles else None
@@ -291,7 +308,11 @@ class Node:
 
         key = self.keys.key(topic, speaker, None, role)
         answers: list[Message] = []
-        for reply in self.session.get(key, payload=encode(request), timeout=timeout):
+        # No consolidation: several speakers answer on the same (wildcard) key, and each answer counts.
+        replies = self.session.get(
+            key, payload=encode(request), timeout=timeout, consolidation=zenoh.ConsolidationMode.NONE
+        )
+        for reply in replies:
             if reply.ok is None:
                 answers.append(ErrorReply(error=f"query {key} failed: {reply.err.payload.to_string()}"))
                 continue
