@@ -238,7 +238,7 @@ class RobotAgent:
         self.cmd, self.why = (0.0, 0.0), None
         self._watch_motion()
         self.tree.tick()
-        self.bidder.flush(self._busy_reason())
+        self.bidder.flush(self._busy_reason(), helping=self.help.reason is not None)
         if self.recharger.active and self.recharger.last_tick != self.tick_no:
             self.recharger.cancel()
         self.executor.timers()

@@ -61,10 +61,15 @@ class Bidder:
             self._decide(award, None)
         return SUCCESS
 
-    def flush(self, why: str) -> None:
-        """Answer what the tree did not negotiate this tick: CANNOT bids and declines with ``why``."""
+    def flush(self, why: str, helping: bool = False) -> None:
+        """Answer what the tree did not negotiate this tick: CANNOT bids and declines with ``why``.
+
+        While calling for help the robot stays silent to announcements: stations take any bid as a sign
+        that it works again (docs/station.md, robot flow 8). Awards are still declined.
+        """
         for ann, _role in self._take_announcements():
-            self._answer(ann, why)
+            if not helping:
+                self._answer(ann, why)
         for award in self._take_awards():
             self._decide(award, why)
 

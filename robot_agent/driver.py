@@ -13,6 +13,8 @@ import logging
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from protocol.messages import Pose, RangeScan
 
 from .motion import MotionLimits, PathFollower
@@ -46,8 +48,31 @@ class Driver:
         self.follower: PathFollower | None = None
         self.failures = 0
         self.replans = 0
+        self._near_static: np.ndarray | None = None
         #: Simulated time of the next plan attempt after a failed one.
         self._retry_at = -math.inf
+
+    def on_map(self, pose: Pose, points: np.ndarray) -> np.ndarray:
+        """Which scan points (robot frame) lie on the static map (within two cells of a wall)."""
+        if self._near_static is None:
+            blocked = self.planner.map.blocked
+            near = blocked.copy()
+            for dr in (-2, -1, 1, 2):
+                near |= np.roll(blocked, dr, axis=0)
+            for dc in (-2, -1, 1, 2):
+                near |= np.roll(near, dc, axis=1)
+            self._near_static = near
+        m = self.planner.map
+        c, s_ = math.cos(pose.theta), math.sin(pose.theta)
+        xs = pose.x + c * points[:, 0] - s_ * points[:, 1]
+        ys = pose.y + s_ * points[:, 0] + c * points[:, 1]
+        cols = np.floor((xs - m.origin_x) / m.resolution).astype(np.int64)
+        rows = np.floor((ys - m.origin_y) / m.resolution).astype(np.int64)
+        h, w = self._near_static.shape
+        inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
+        out = ~inside  # outside the map counts as wall
+        out[inside] = self._near_static[rows[inside], cols[inside]]
+        return out
 
     def go(self, goal: Point, tolerance: float | None = None) -> None:
         """Drive to ``goal`` from the next step on (a no-op when already driving there)."""
@@ -98,7 +123,7 @@ class Driver:
                 return DriveStep()
             if not self._plan(pose, None, t):
                 return self._failed()
-        result = self.follower.step(pose, velocity, scan, t, dt)
+        result = self.follower.step(pose, velocity, scan, t, dt, self.on_map)
         if result.arrived:
             return DriveStep(arrived=True)
         if result.replan:

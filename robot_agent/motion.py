@@ -10,6 +10,7 @@ robot's pose, scan and simulated time, so it is deterministic.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -214,7 +215,17 @@ class PathFollower:
     _progress_t: float = 0.0
     _backoff_until: float | None = None
 
-    def step(self, pose: Pose, velocity: tuple[float, float], scan: RangeScan, t: float, dt: float) -> FollowResult:
+    def step(
+        self,
+        pose: Pose,
+        velocity: tuple[float, float],
+        scan: RangeScan,
+        t: float,
+        dt: float,
+        on_map: Callable[[Pose, np.ndarray], np.ndarray] | None = None,
+    ) -> FollowResult:
+        """One control step. ``on_map(pose, points)`` tells which scan points (robot frame) are the static
+        map; only the other small things get the extra ``dynamic_margin``."""
         goal = self.path[-1]
         remaining = math.dist((pose.x, pose.y), goal)
         if remaining <= self.limits.goal_tolerance:
@@ -230,8 +241,11 @@ class PathFollower:
             return FollowResult(-0.1, 0.0)
         self.index, cx, cy = carrot(self.path, self.index, pose.x, pose.y, self.limits.lookahead)
         wish = pure_pursuit(pose, (cx, cy), self.limits)
-        extra = small_blobs(scan, self.limits.small_blob_m) * self.limits.dynamic_margin
-        v, w = avoid(wish, velocity, scan_points(scan), self.limits, dt, extra)
+        points = scan_points(scan)
+        small = small_blobs(scan, self.limits.small_blob_m)
+        if on_map is not None and points.shape[0]:
+            small &= ~on_map(pose, points)
+        v, w = avoid(wish, velocity, points, self.limits, dt, small * self.limits.dynamic_margin)
         return FollowResult(v, w)
 
     def _track_progress(self, pose: Pose, t: float) -> None:
