@@ -27,10 +27,12 @@ class HelpSignal:
     sent_at: float = -math.inf
     reason: HelpReason | None = None
     calls: int = 0
+    called_tick: int = -1
 
     def call(self) -> int:
         ag = self.agent
         reason, text = ag.why or (HelpReason.OTHER, "")
+        self.called_tick = ag.tick_no
         ag.driver.stop()
         if reason != self.reason or ag.now - self.sent_at >= self.period_s:
             if reason != self.reason:
@@ -54,6 +56,10 @@ class HelpSignal:
         return RUNNING
 
     def halt(self) -> None:
+        # The three CallHelp leaves are twins sharing this object: halting the one left behind by an
+        # earlier branch must not end the call another one made in this very tick.
+        if self.called_tick == self.agent.tick_no:
+            return
         if self.reason is not None:
             log.info("no longer calling for help (%s)", self.reason.value)
         self.reason = None
