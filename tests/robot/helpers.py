@@ -1,8 +1,10 @@
 """A scripted station for robot tests: announces tasks, awards them, and records what robots say.
 
-It is a real Zenoh client speaking as ``station/<id>`` (without a liveliness token, so a lockstep world
-does not wait for it). It follows the station's message flow: announce -> bids -> award (carrying the
-task when the protocol has the field) re-sent until acknowledged -> progress and completion, which it
+It is a real Zenoh client speaking as ``station/<id>`` (without a liveliness token). With ``pace`` it is a
+lockstep participant: it reports ``StepDone`` for every clock step it has seen, so simulated time stands
+still while the test is busy deciding (an award comes a step or two after the bids, as from a real
+station, not after whatever wall time the test took). It follows the station's message flow: announce ->
+bids -> award (carrying the task) re-sent until acknowledged -> progress and completion, which it
 confirms with a TaskStatus as a station does.
 """
 
@@ -24,6 +26,7 @@ from protocol.messages import (
     HelpCall,
     Point,
     RobotInfo,
+    StepDone,
     SubTask,
     Task,
     TaskHeader,
@@ -47,8 +50,10 @@ class Heard:
 
 
 class ScriptedStation:
-    def __init__(self, endpoint: str, fleet: str, sid: str = "s1") -> None:
+    def __init__(self, endpoint: str, fleet: str, sid: str = "s1", pace: bool = True) -> None:
         self.id = sid
+        self.pace = pace
+        self.done_step = -1
         self.node = Node(TransportSettings(mode="client", connect=[endpoint]), fleet, "station", sid)
         k = self.node.keys
         self.node.subscribe(
@@ -103,6 +108,9 @@ class ScriptedStation:
                 h.announces.append((item.parts.speaker, m))
             elif isinstance(m, BtStatus):
                 h.bt.append(m)
+        if self.pace and self.clock is not None and self.clock.step > self.done_step:
+            self.done_step = self.clock.step
+            self.node.publish(keys.STEP_DONE, StepDone(participant=self.id, role="station", step=self.done_step))
 
     def wait(self, predicate, timeout: float = 30.0, what: str = "condition"):
         deadline = time.monotonic() + timeout

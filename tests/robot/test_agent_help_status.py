@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
@@ -26,7 +27,7 @@ def test_a_robot_that_cannot_move_calls_for_help_and_stays_silent(start_world, s
     seqs = [c.seq for c in calls]
     assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs), seqs
     immobile = [c.t for c in calls if c.reason == HelpReason.IMMOBILE]
-    assert all(b - a == pytest.approx(1.0, abs=0.11) for a, b in zip(immobile, immobile[1:], strict=False))
+    assert all(b - a == pytest.approx(1.0, abs=0.11) for a, b in itertools.pairwise(immobile))
     assert math.dist((calls[0].pose.x, calls[0].pose.y), (6.0, 2.0)) < 0.1
     # While it calls for help it does not bid (a station would take a bid as "working again").
     task = s.task((4.0, 4.0), (8.0, 4.0))
