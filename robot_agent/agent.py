@@ -32,7 +32,7 @@ from protocol.messages import (
 )
 from protocol.transport import Envelope, LivelinessChange, Node, TransportSettings
 
-from . import leaves, trees
+from . import leaves, memory, trees
 from .bidder import Bidder
 from .bt.builder import load_tree
 from .bt.observers import bt_status_message, bt_tree_message
@@ -131,6 +131,7 @@ class RobotAgent:
         self._info_at = -math.inf
         self._info_last: tuple | None = None
         self._clock_wall = 0.0
+        self._bids_trimmed = 0
 
     # Start-up ----------------------------------------------------------------------------------------
     def start(self) -> None:
@@ -138,10 +139,14 @@ class RobotAgent:
         from .planning import Planner
 
         cfg = self.cfg
+        log.debug("RSS %.1f MB before the map", memory.rss_mb())
         grid = self.platform.static_map()
+        log.debug("RSS %.1f MB with the map", memory.rss_mb())
         self.map_stations = list(grid.stations)
         self.planner = Planner.from_occupancy_grid(grid, robot_radius=cfg.radius, margin=0.1)
         self.planner.warm()
+        memory.trim()
+        log.debug("RSS %.1f MB with the planner", memory.rss_mb())
         self.cid = RobotCID(
             self.planner,
             db=cfg.cid_db,
@@ -163,8 +168,10 @@ class RobotAgent:
         self.tree_xml = tree_path.read_text()
         self.tree = load_tree(tree_path, leaves.registry(self), clock=lambda: self.now)
         self.tree.add_observer(self._publish_status)
+        log.debug("RSS %.1f MB with CID and tree", memory.rss_mb())
         self._subscribe()
         self.platform.connect()
+        log.debug("RSS %.1f MB registered", memory.rss_mb())
         log.info("registered at (%.2f, %.2f); CID %s (%s, %d rows)", self.platform.spawn.x, self.platform.spawn.y,
                  cfg.cid_db, self.cid.slot.model.layout, self.cid.store.count())  # fmt: skip
 
@@ -246,6 +253,9 @@ class RobotAgent:
         self.platform.send_velocity(*self.cmd_last)
         self._publish_info()
         self.transferred = False
+        if self.tick_no % 100 == 0 or self.bidder.bids_sent != self._bids_trimmed:
+            self._bids_trimmed = self.bidder.bids_sent
+            memory.trim()  # planning and bidding leave freed arrays in the heap
         self._step_done(c)
 
     def _step_done(self, c) -> None:

@@ -110,6 +110,10 @@ def robot(
         _fail(f"--tree {tree}: no such file")
     setup_logging(f"robot {id_}", log_level, log_json)
 
+    from .memory import limit_arenas
+
+    limit_arenas()  # before Zenoh starts its threads
+
     from .agent import RobotAgent, RobotConfig
     from .bt.errors import BTError
     from .platform import PlatformError

@@ -1,0 +1,109 @@
+"""Memory of one robot process before its first retraining (goal: at most 60 MB RSS).
+
+Starts a Zenoh router (in this process), a lockstep ``btfleet world`` on ``paper`` and one
+``btfleet robot``; a scripted station announces tasks so the robot plans and bids (three chained
+CID evaluations per announcement), awards one, and the robot drives it. After ``--steps`` world
+steps the robot's VmRSS and VmHWM are read from /proc, and whether torch is mapped into it. Peers
+measured in the same run: the world process, and a bare ``python -c "import torch"``.
+
+    python bench/robot_rss.py [--steps 600] [--map paper]
+
+Last line: JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from protocol.transport import TransportSettings, open_session  # noqa: E402
+from tests.conftest import btfleet_cmd, free_port  # noqa: E402
+from tests.robot.helpers import ScriptedStation  # noqa: E402
+
+
+def mem(pid: int) -> dict:
+    status = dict(line.split(":", 1) for line in Path(f"/proc/{pid}/status").read_text().splitlines() if ":" in line)
+    maps = Path(f"/proc/{pid}/maps").read_text()
+    return {
+        "rss_mb": round(int(status["VmRSS"].split()[0]) / 1024, 1),
+        "peak_mb": round(int(status["VmHWM"].split()[0]) / 1024, 1),
+        "torch_mapped": "libtorch" in maps,
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=600)
+    ap.add_argument("--map", default="paper")
+    args = ap.parse_args()
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    router = open_session(TransportSettings(mode="router", listen=[endpoint]))
+    fleet = "bench-rss"
+    procs = []
+    with tempfile.TemporaryDirectory() as tmp:
+        try:
+            world = subprocess.Popen(
+                btfleet_cmd("world", "--fleet", fleet, "--connect", endpoint, "--map", args.map, "--lockstep",
+                            "--obstacles", "0"),
+                stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, cwd=ROOT,
+            )  # fmt: skip
+            procs.append(world)
+            world.stdout.readline()
+            t0 = time.monotonic()
+            robot = subprocess.Popen(
+                btfleet_cmd("robot", "--fleet", fleet, "--connect", endpoint, "--id", "r1", "--cid-db",
+                            f"{tmp}/r1.db", "--spawn", "10,10,0"),
+                stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, cwd=ROOT,
+            )  # fmt: skip
+            procs.append(robot)
+            robot.stdout.readline()
+            ready_s = time.monotonic() - t0
+            s = ScriptedStation(endpoint, fleet)
+            tasks = [s.task((10.0 + i, 10.0), (30.0, 12.0 + i)) for i in range(5)]
+            for task in tasks:
+                s.wait_bid(s.announce(task), "r1")
+            s.award(tasks[0], "r1")
+            s.wait(lambda: s.clock is not None and s.clock.step >= args.steps, 120, f"{args.steps} steps")
+            robot_mem, world_mem = mem(robot.pid), mem(world.pid)
+            s.close()
+        finally:
+            for p in procs:
+                p.terminate()
+            for p in procs:
+                p.wait(10)
+            router.close()
+    torch_proc = subprocess.run(
+        [sys.executable, "-c", "import torch, pathlib; s = pathlib.Path('/proc/self/status').read_text(); "
+         "print([l for l in s.splitlines() if l.startswith('VmRSS')][0].split()[1])"],
+        capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    torch_mb = round(int(torch_proc.stdout.strip()) / 1024, 1)
+    print(f"robot  rss {robot_mem['rss_mb']:6.1f} MB  peak {robot_mem['peak_mb']:6.1f} MB  torch mapped: "
+          f"{robot_mem['torch_mapped']}  (ready {ready_s:.2f} s wall after start)")  # fmt: skip
+    print(f"world  rss {world_mem['rss_mb']:6.1f} MB  peak {world_mem['peak_mb']:6.1f} MB")
+    print(f"python -c 'import torch'  rss {torch_mb:6.1f} MB")
+    summary = {
+        "bench": "robot_rss",
+        "map": args.map,
+        "steps": args.steps,
+        "goal_mb": 60.0,
+        "robot": robot_mem,
+        "robot_ready_s": round(ready_s, 2),
+        "world": world_mem,
+        "import_torch_rss_mb": torch_mb,
+        "met": robot_mem["peak_mb"] <= 60.0 and not robot_mem["torch_mapped"],
+        "robot_over_world_peak": round(robot_mem["peak_mb"] / world_mem["peak_mb"], 2),
+    }
+    print(json.dumps(summary))
+
+
+if __name__ == "__main__":
+    main()
