@@ -11,5 +11,6 @@ def test_every_leaf_of_the_shipped_tree_is_registered_by_the_robot():
     root = ET.parse(trees.path("robot")).getroot()
     declared = {el.get("ID") for el in root.find("TreeNodesModel")}
     assert declared == set(leaves.LEAF_IDS)
-    used = {el.tag for el in root.find("BehaviorTree").iter()} - {"BehaviorTree", "ReactiveSequence", "ReactiveFallback"}
+    composites = {"BehaviorTree", "ReactiveSequence", "ReactiveFallback"}
+    used = {el.tag for el in root.find("BehaviorTree").iter()} - composites
     assert used == set(leaves.LEAF_IDS)
