@@ -1,0 +1,98 @@
+"""A run's results directory: ``events.jsonl``, ``summary.json``, the robots' CID databases, and the table.
+
+``events.jsonl`` holds one JSON object per line, ``{"t": simulated seconds, "kind": ..., fields}``,
+sorted by time and then by content, so two lockstep runs with the same seed give the same file.
+Fields measured on the wall clock (``wall_s``, ``sim_over_wall``, peak RSS, start-up times) are kept
+in the summary's ``wall`` entries and in ``sim_over_wall``; everything else is simulated.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from pathlib import Path
+from typing import Any
+
+from protocol.codec import to_json
+
+#: Summary keys whose values depend on the wall clock or the machine (left out of determinism checks).
+WALL_KEYS = ("wall_s", "sim_over_wall", "robot_peak_rss_mb", "wall", "results_dir", "processes")
+_KIND_ORDER = {"submitted": 0, "task_state": 1, "award": 2, "award_ack": 3, "transfer_auction": 4, "transfer": 5}
+
+
+def _sort_key(event: dict[str, Any]) -> tuple:
+    return (event["t"], _KIND_ORDER.get(event["kind"], 9), event["kind"], json.dumps(event, sort_keys=True))
+
+
+def sorted_events(events: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Events in a fixed order: simulated time, then kind, then content; wall-only events last."""
+    sim = [e for e in events if not e.get("wall")]
+    wall = [e for e in events if e.get("wall")]
+    return sorted(sim, key=_sort_key) + wall
+
+
+def write_events(path: Path, events: list[dict[str, Any]]) -> None:
+    with open(path, "w") as f:
+        for event in sorted_events(events):
+            f.write(to_json(event) + "\n")
+
+
+def write_summary(path: Path, summary: dict[str, Any]) -> None:
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(_jsonable(summary), indent=2, sort_keys=False) + "\n")
+    tmp.replace(path)
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return "Infinity" if value > 0 else ("-Infinity" if value < 0 else "NaN")
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    return value
+
+
+def seed_cid(from_dir: Path, to_dir: Path, robots: list[str]) -> list[str]:
+    """Copy each robot's CID files (``<id>.*`` under ``from_dir/cid``) into ``to_dir``; return what was copied."""
+    src = from_dir / "cid" if (from_dir / "cid").is_dir() else from_dir
+    to_dir.mkdir(parents=True, exist_ok=True)
+    copied = []
+    for robot in robots:
+        for f in sorted(src.glob(f"{robot}.*")):
+            if f.is_file() and not f.name.endswith(("-wal", "-shm")):
+                shutil.copy2(f, to_dir / f.name)
+                copied.append(f.name)
+    return copied
+
+
+def table(summary: dict[str, Any]) -> str:
+    """The summary as a few aligned lines for the terminal."""
+    t = summary["tasks"]
+    rows = [
+        ("tasks", f"{t['completed']}/{t['total']} completed, {t['failed']} failed, {t['lost']} lost, "
+                  f"{t['transferred']} transferred"),
+        ("help calls", str(summary["help_calls"])),
+        ("makespan", f"{summary['makespan_s']:.1f} s simulated"),
+        ("distance", f"{summary['distance_m']['total']:.1f} m in all"),
+        ("collisions", ", ".join(f"{k} {v}" for k, v in summary["collisions"].items())),
+        ("messages", f"{summary['messages']['total']} coordination messages"),
+        ("time", f"{summary['sim_time_s']:.1f} s simulated in {summary['wall_s']:.1f} s wall "
+                 f"({summary['sim_over_wall']:.1f}x, {'lockstep' if summary['lockstep'] else 'free clock'})"),
+    ]  # fmt: skip
+    width = max(len(k) for k, _ in rows)
+    lines = [f"{k:<{width}}  {v}" for k, v in rows]
+    robots = summary.get("robots", {})
+    if robots:
+        lines.append("")
+        lines.append(f"{'robot':<8}{'tasks':>6}{'distance m':>12}{'battery %':>11}{'peak RSS MB':>13}")
+        for rid, r in robots.items():
+            rss = summary["robot_peak_rss_mb"].get(rid)
+            lines.append(
+                f"{rid:<8}{r['tasks_completed']:>6}{r['distance_m']:>12.1f}{r.get('battery_pct', float('nan')):>11.1f}"
+                f"{rss if rss is not None else float('nan'):>13.1f}"
+            )
+    for crash in summary.get("crashes", []):
+        lines.append(f"CRASH {crash['name']}: {crash['reason']}")
+    return "\n".join(lines)
