@@ -13,6 +13,7 @@ import typer
 from protocol import options
 from protocol.cli import app as protocol_app
 from protocol.launch import cli as launch_cli
+from protocol.launch import run_cli
 from robot_agent.bt.cli import app as bt_app
 from robot_agent.cid.cli import app as cid_app
 from world_server import cli as world_cli
@@ -27,6 +28,7 @@ app.add_typer(protocol_app, name="protocol")
 app.add_typer(bt_app, name="bt")
 app.command("world")(world_cli.world)
 launch_cli.register(app)  # up, ps, logs, down
+app.command("run")(run_cli.run)
 app.add_typer(cid_app, name="cid")
 
 

@@ -154,6 +154,8 @@ class Runner:
         self.interrupted = 0
         self.ended = ""
         self.startup: dict[str, float] = {}
+        self.run_wall0: float | None = None
+        self.run_end: float | None = None
         self._reported: set[str] = set()
         self._expected_exit: set[str] = set()
 
@@ -171,8 +173,9 @@ class Runner:
         ready = Ready(line=ready_text.replace("{id}", values.get("id", "")), timeout_s=60.0) if ready_text else None
         argv = _expand(template, {"fleet": self.fleet, "endpoint": self.endpoint, "seed": str(self.sc.seed),
                                   "results": str(self.dir), **values}, self.aliases)  # fmt: skip
-        return ProcessSpec(name=name, argv=argv, log=str(self.dir / "logs" / f"{name}.log"), group=role,
-                           after=after or [], alive=None if role in ("router",) else f"{role}/{values.get('id', WORLD_ID)}")  # fmt: skip
+        alive = None if role == "router" else f"{role}/{values.get('id', WORLD_ID)}"
+        log = str(self.dir / "logs" / f"{name}.log")
+        return ProcessSpec(name=name, argv=argv, log=log, group=role, after=after or [], alive=alive, ready=ready)
 
     def _start(self, stage: str, specs: list[ProcessSpec], wait: bool = True) -> None:
         sup = Supervisor(specs, env=self.env, on_event=self._proc_event)
@@ -369,6 +372,7 @@ class Runner:
         self.startup["robots_registered_s"] = round(time.monotonic() - t1, 3)
         self.say(f"{len(ids)} robots registered in {self.startup['robots_registered_s']:.2f} s wall")
         st.phase = "running"
+        self.run_wall0 = time.monotonic()
 
     def _write_layout(self, lay: generate.Layout) -> None:
         doc = {
@@ -416,11 +420,12 @@ class Runner:
             if fatal:
                 self.ended = f"{fatal[0].name} crashed"
                 return
-            if self.layout.robots and all(p.state not in ("running", "starting") for p in self.sups["robots"].procs.values()):
+            if self.layout.robots and not any(p.state in ("running", "starting") for p in self.sups["robots"].procs.values()):
                 self.ended = "every robot is gone"
                 return
 
     def _sample_rss(self) -> None:
+        """Each robot's peak RSS so far (VmHWM only grows; sampled so a robot that dies still counts)."""
         sup = self.sups.get("robots")
         if sup is None:
             return
@@ -466,6 +471,7 @@ class Runner:
             except (RunError, ScenarioError) as exc:
                 error = str(exc)
                 self.ended = f"set-up failed: {exc}"
+            self.run_end = time.monotonic()
             self.state.phase = "stopping"
             self.on_update(self.state)
             self.say(f"stopping: {self.ended}")
@@ -517,6 +523,7 @@ class Runner:
         predictions = [p for v in completed if v.robot and (p := obs.prediction(v.task_id, v.robot)) is not None]
         sim_t = obs.t
         wall = self.state.wall_s
+        run_wall = (self.run_end or time.monotonic()) - self.run_wall0 if self.run_wall0 else 0.0
         makespan = max((v.completed_t or 0.0 for v in completed), default=0.0)
         robots = {
             r.id: {
@@ -556,7 +563,7 @@ class Runner:
             "stations": [s.id for s in lay.stations],
             "crashes": [{"name": c.name, "reason": c.reason, "log_tail": c.tail} for c in self.state.crashes],
             "wall_s": round(wall, 3),
-            "sim_over_wall": round(sim_t / wall, 3) if wall > 0 else 0.0,
+            "sim_over_wall": round(sim_t / run_wall, 3) if run_wall > 0 else 0.0,
             "robot_peak_rss_mb": {r.id: self.rss.get(r.id) for r in lay.robots},
             "wall": {"startup": self.startup},
             "results_dir": str(self.dir),
