@@ -55,13 +55,17 @@ def _jsonable(value: Any) -> Any:
 
 
 def seed_cid(from_dir: Path, to_dir: Path, robots: list[str]) -> list[str]:
-    """Copy each robot's CID files (``<id>.*`` under ``from_dir/cid``) into ``to_dir``; return what was copied."""
+    """Copy each robot's CID files (``<id>.*`` under ``from_dir/cid``) into ``to_dir``; return what was copied.
+
+    The database holds the rows and the trained weights; its ``-wal`` file comes along, so what a robot
+    killed mid-run had written still counts.
+    """
     src = from_dir / "cid" if (from_dir / "cid").is_dir() else from_dir
     to_dir.mkdir(parents=True, exist_ok=True)
     copied = []
     for robot in robots:
         for f in sorted(src.glob(f"{robot}.*")):
-            if f.is_file() and not f.name.endswith(("-wal", "-shm")):
+            if f.is_file() and not f.name.endswith("-shm"):
                 shutil.copy2(f, to_dir / f.name)
                 copied.append(f.name)
     return copied

@@ -126,8 +126,13 @@ def _expand(template: list[str], values: dict[str, str | list[str]], aliases: di
 class Runner:
     """One run: ``Runner(scenario, results_dir, display).run()`` returns the exit status."""
 
-    def __init__(self, sc: Scenario, results_dir: Path, on_update: Callable[[RunState], None] | None = None,
-                 on_line: Callable[[str], None] | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        sc: Scenario,
+        results_dir: Path,
+        on_update: Callable[[RunState], None] | None = None,
+        on_line: Callable[[str], None] | None = None,
+    ) -> None:
         self.sc = sc
         self.dir = results_dir
         self.state = RunState(sc, results_dir)
@@ -171,8 +176,17 @@ class Runner:
         template = getattr(self.sc.commands, role)
         ready_text = self.sc.commands.ready.get(role)
         ready = Ready(line=ready_text.replace("{id}", values.get("id", "")), timeout_s=60.0) if ready_text else None
-        argv = _expand(template, {"fleet": self.fleet, "endpoint": self.endpoint, "seed": str(self.sc.seed),
-                                  "results": str(self.dir), **values}, self.aliases)  # fmt: skip
+        argv = _expand(
+            template,
+            {
+                "fleet": self.fleet,
+                "endpoint": self.endpoint,
+                "seed": str(self.sc.seed),
+                "results": str(self.dir),
+                **values,
+            },
+            self.aliases,
+        )
         alive = None if role == "router" else f"{role}/{values.get('id', WORLD_ID)}"
         log = str(self.dir / "logs" / f"{name}.log")
         return ProcessSpec(name=name, argv=argv, log=log, group=role, after=after or [], alive=alive, ready=ready)
@@ -268,11 +282,18 @@ class Runner:
     def _station_specs(self, lay: generate.Layout) -> list[ProcessSpec]:
         (self.dir / "stations").mkdir(exist_ok=True)
         return [
-            self._spec(f"station@{s.id}", "station", {
-                "id": s.id, "pose": f"{s.pose[0]:g},{s.pose[1]:g},{s.pose[2]:g}", "docks": str(len(s.docks)),
-                "db": str(self.dir / "stations" / f"{s.id}.db")})
+            self._spec(
+                f"station@{s.id}",
+                "station",
+                {
+                    "id": s.id,
+                    "pose": f"{s.pose[0]:g},{s.pose[1]:g},{s.pose[2]:g}",
+                    "docks": str(len(s.docks)),
+                    "db": str(self.dir / "stations" / f"{s.id}.db"),
+                },
+            )
             for s in lay.stations
-        ]  # fmt: skip
+        ]
 
     def _robot_specs(self, lay: generate.Layout) -> list[ProcessSpec]:
         cid = self.dir / "cid"
@@ -280,8 +301,11 @@ class Runner:
         for r in lay.robots:
             b = r.battery
             battery = []
-            for flag, value in (("--battery-wh", b.capacity_wh), ("--battery-health", b.health),
-                                ("--battery-pct", b.initial_pct)):  # fmt: skip
+            for flag, value in (
+                ("--battery-wh", b.capacity_wh),
+                ("--battery-health", b.health),
+                ("--battery-pct", b.initial_pct),
+            ):
                 if value is not None:
                     battery += [flag, f"{value:g}"]
             values = {
@@ -309,9 +333,17 @@ class Runner:
             )
             reply = self._submit_one(task, sub)
             self.task_ids.append(reply.task_id)
-            self.obs.expect_task(reply.task_id, reply.station or task.station, {
-                "index": task.index, "start": list(task.start), "goal": list(task.goal),
-                "requirements": task.requirements, "release_s": task.release_s})  # fmt: skip
+            self.obs.expect_task(
+                reply.task_id,
+                reply.station or task.station,
+                {
+                    "index": task.index,
+                    "start": list(task.start),
+                    "goal": list(task.goal),
+                    "requirements": task.requirements,
+                    "release_s": task.release_s,
+                },
+            )
         self.state.total_tasks = len(self.task_ids)
 
     def _submit_one(self, task: generate.TaskPlan, sub: TaskSubmission) -> SubmitReply:
@@ -379,13 +411,33 @@ class Runner:
             "fleet": self.fleet,
             "router": self.endpoint,
             "map": self.sc.map,
-            "stations": [{"id": s.id, "pose": list(s.pose), "docks": [list(d) for d in s.docks], "in_map": s.in_map}
-                         for s in lay.stations],  # fmt: skip
-            "robots": [{"id": r.id, "capabilities": r.capabilities, "max_v": r.max_v, "start": list(r.start),
-                        "battery": msgspec.to_builtins(r.battery)} for r in lay.robots],  # fmt: skip
-            "tasks": [{"index": t.index, "start": list(t.start), "goal": list(t.goal), "station": t.station,
-                       "requirements": t.requirements, "priority": t.priority, "release_s": t.release_s,
-                       "subtasks": msgspec.to_builtins(t.subtasks)} for t in lay.tasks],  # fmt: skip
+            "stations": [
+                {"id": s.id, "pose": list(s.pose), "docks": [list(d) for d in s.docks], "in_map": s.in_map}
+                for s in lay.stations
+            ],
+            "robots": [
+                {
+                    "id": r.id,
+                    "capabilities": r.capabilities,
+                    "max_v": r.max_v,
+                    "start": list(r.start),
+                    "battery": msgspec.to_builtins(r.battery),
+                }
+                for r in lay.robots
+            ],
+            "tasks": [
+                {
+                    "index": t.index,
+                    "start": list(t.start),
+                    "goal": list(t.goal),
+                    "station": t.station,
+                    "requirements": t.requirements,
+                    "priority": t.priority,
+                    "release_s": t.release_s,
+                    "subtasks": msgspec.to_builtins(t.subtasks),
+                }
+                for t in lay.tasks
+            ],
         }
         (self.dir / "layout.json").write_text(json.dumps(doc, indent=2) + "\n")
 
@@ -420,7 +472,9 @@ class Runner:
             if fatal:
                 self.ended = f"{fatal[0].name} crashed"
                 return
-            if self.layout.robots and not any(p.state in ("running", "starting") for p in self.sups["robots"].procs.values()):
+            if self.layout.robots and not any(
+                p.state in ("running", "starting") for p in self.sups["robots"].procs.values()
+            ):
                 self.ended = "every robot is gone"
                 return
 
@@ -548,10 +602,17 @@ class Runner:
                 "lost": len(self.task_ids) - len(completed) - len(failed),
             },
             "task_results": [
-                {"task_id": v.task_id, "station": v.station, "state": v.state.value, "robot": v.robot,
-                 "robots": v.robots, "rounds": v.round, "completed_t": v.completed_t}
+                {
+                    "task_id": v.task_id,
+                    "station": v.station,
+                    "state": v.state.value,
+                    "robot": v.robot,
+                    "robots": v.robots,
+                    "rounds": v.round,
+                    "completed_t": v.completed_t,
+                }
                 for v in views
-            ],  # fmt: skip
+            ],
             "help_calls": obs.help_episodes,
             "makespan_s": round(makespan, 6),
             "sim_time_s": round(sim_t, 6),

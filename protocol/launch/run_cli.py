@@ -35,9 +35,7 @@ def run(
     sim_time_limit: Annotated[
         float | None, typer.Option("--sim-time-limit", help="Stop after this many simulated seconds.")
     ] = None,
-    progress: Annotated[
-        str, typer.Option("--progress", help="auto (rich on a terminal), plain or rich.")
-    ] = "auto",
+    progress: Annotated[str, typer.Option("--progress", help="auto (rich on a terminal), plain or rich.")] = "auto",
 ) -> None:
     """Run a scenario: router, world, stations and robots as OS processes; results in a directory."""
     from . import progress as progress_mod

@@ -120,7 +120,8 @@ class Generate(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
 _ROUTER = ["btfleet", "router", "--listen", "{endpoint}"]
 _WORLD = ["btfleet", "world", "--fleet", "{fleet}", "--map", "{map}", "--seed", "{seed}", "{clock}"]
 _STATION = [
-    "btfleet", "station", "--fleet", "{fleet}", "--id", "{id}", "--pose", "{pose}", "--docks", "{docks}", "--db", "{db}",
+    "btfleet", "station", "--fleet", "{fleet}", "--id", "{id}", "--pose", "{pose}", "--docks", "{docks}",
+    "--db", "{db}",
 ]  # fmt: skip
 _ROBOT = [
     "btfleet", "robot", "--fleet", "{fleet}", "--id", "{id}", "--cid-db", "{cid_db}", "--cid-arch", "{cid_arch}",
