@@ -58,6 +58,23 @@ def processes_mentioning(text: str) -> list[int]:
     return found
 
 
+def children_of_run(runner_pid: int) -> list[int]:
+    """Living processes started for the run of ``runner_pid``: their environment names its fleet ``run<pid>``."""
+    marker = f"BTFLEET_FLEET=run{runner_pid}".encode()
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit() or int(entry.name) == runner_pid:
+            continue
+        try:
+            env = (entry / "environ").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        info = proctab.info(int(entry.name))
+        if marker in env and info is not None and info.state != "Z":
+            found.append(int(entry.name))
+    return found
+
+
 def events(results: Path) -> list[dict]:
     return [json.loads(line) for line in (results / "events.jsonl").read_text().splitlines()]
 
