@@ -105,6 +105,18 @@ def peak_rss_mb(pid: int | None) -> float | None:
     return None
 
 
+def cpu_s(pid: int | None) -> float | None:
+    """User + system CPU seconds of ``pid`` so far."""
+    if pid is None:
+        return None
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+        fields = text[text.rindex(")") + 2 :].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return None
+
+
 def _expand(template: list[str], values: dict[str, str | list[str]], aliases: dict[str, list[str]]) -> list[str]:
     """Fill ``{name}`` placeholders; an argument that is exactly ``{name}`` with a list value becomes those args."""
     out: list[str] = []
@@ -156,6 +168,7 @@ class Runner:
         self.layout: generate.Layout | None = None
         self.task_ids: list[str] = []
         self.rss: dict[str, float] = {}
+        self.cpu: dict[str, float] = {}
         self.interrupted = 0
         self.ended = ""
         self.startup: dict[str, float] = {}
@@ -479,16 +492,20 @@ class Runner:
                 return
 
     def _sample_rss(self) -> None:
-        """Each robot's peak RSS so far (VmHWM only grows; sampled so a robot that dies still counts)."""
-        sup = self.sups.get("robots")
-        if sup is None:
-            return
-        for p in sup.procs.values():
-            if p.state in ("running", "starting"):
-                mb = peak_rss_mb(p.pid)
-                if mb is not None:
-                    rid = p.spec.name.split("@", 1)[1]
-                    self.rss[rid] = max(self.rss.get(rid, 0.0), round(mb, 1))
+        """Each robot's peak RSS so far (VmHWM only grows; sampled so a robot that dies still counts), and
+        every child's CPU time, to show where a run's time goes."""
+        for stage, sup in self.sups.items():
+            for p in sup.procs.values():
+                if p.state not in ("running", "starting"):
+                    continue
+                cpu = cpu_s(p.pid)
+                if cpu is not None:
+                    self.cpu[p.spec.name] = round(cpu, 2)
+                if stage == "robots":
+                    mb = peak_rss_mb(p.pid)
+                    if mb is not None:
+                        rid = p.spec.name.split("@", 1)[1]
+                        self.rss[rid] = max(self.rss.get(rid, 0.0), round(mb, 1))
 
     def _stop_all(self) -> dict[str, Any] | None:
         """Stop robots, stations, world, router in that order; return the world's metrics line if it printed one."""
@@ -626,7 +643,10 @@ class Runner:
             "wall_s": round(wall, 3),
             "sim_over_wall": round(sim_t / run_wall, 3) if run_wall > 0 else 0.0,
             "robot_peak_rss_mb": {r.id: self.rss.get(r.id) for r in lay.robots},
-            "wall": {"startup": self.startup},
+            "wall": {
+                "startup": self.startup,
+                "cpu_s": {**self.cpu, "runner": round(sum(os.times()[:2]), 2)},
+            },
             "results_dir": str(self.dir),
         }
 
