@@ -19,7 +19,7 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 demo: $(STAMP)
-	$(PY) -m pytest -q -s tests/test_protocol_exchange_e2e.py  # replaced by `btfleet run` with the fleet launcher
+	$(PY) cli.py run --results runs/demo-$$(date +%Y%m%d-%H%M%S)  # paper, 3 robots, 2 stations, 2 tasks each, lockstep
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

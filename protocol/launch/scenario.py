@@ -150,8 +150,9 @@ class Scenario(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     clock: Literal["lockstep", "free"] = "lockstep"
     #: Free clock: simulated seconds per wall second.
     speed: Annotated[float, msgspec.Meta(gt=0, le=1e6)] = 20.0
-    #: The world's step (s); None keeps the map's (0.05).
-    dt: Annotated[float, msgspec.Meta(gt=0, le=10)] | None = None
+    #: The world's step = clock tick = control period (s). 0.2 s (5 Hz control) keeps lockstep runs quick;
+    #: None keeps the map's (0.05 s).
+    dt: Annotated[float, msgspec.Meta(gt=0, le=10)] | None = 0.2
     #: Dynamic obstacles; None keeps the map's zones.
     obstacles: Annotated[int, msgspec.Meta(ge=0, le=10000)] | None = None
     sim_time_limit_s: Positive = 3600.0
