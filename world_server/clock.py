@@ -6,8 +6,9 @@ Free-running: step ``k`` is due at wall time ``start + k * dt / speed``. If the 
 Lockstep: the world publishes ``Clock(step=k)`` after step ``k``'s RobotStates, then waits. Each
 participant reads what is stamped with step ``k`` or earlier, publishes its outputs (commands stamped
 ``k``), then ``StepDone(step=k)``. The world advances to ``k + 1`` once every participant has reported
-``StepDone`` with ``step >= k`` and at least ``max(expect, 1)`` participants have joined: a world
-with nobody to wait for holds its clock, and ``expect`` makes every run start with the same set.
+``StepDone`` with ``step >= k`` and at least ``max(expect, 1)`` participants have joined once: a world
+with nobody to wait for holds its clock, and ``expect`` makes every run start with the same set (a
+participant that leaves later, such as a robot killed mid-run, does not stop the clock).
 Commands that arrived before the advance act in the step ``k -> k + 1``.
 
 Who is a participant (the world must know whom to wait for):
@@ -64,6 +65,8 @@ class Lockstep:
 
     def __init__(self, expect: int = 0, timeout: float = 10.0) -> None:
         self.expect, self.timeout = expect, timeout
+        #: Set once ``expect`` participants were there: a participant that dies later must not hold the clock.
+        self.quorum = False
         self.members: dict[tuple[str, str], Participant] = {}
         self.evicted: list[tuple[str, str]] = []
 
@@ -91,7 +94,8 @@ class Lockstep:
         return [m for m in self.members.values() if m.since <= step and m.done < step]
 
     def ready(self, step: int) -> bool:
-        return len(self.members) >= max(self.expect, 1) and not self.waiting_for(step)
+        self.quorum = self.quorum or len(self.members) >= max(self.expect, 1)
+        return self.quorum and bool(self.members) and not self.waiting_for(step)
 
     def evict_silent(self, step: int, now: float) -> list[Participant]:
         """Drop participants the world has waited on for more than ``timeout`` wall seconds."""
