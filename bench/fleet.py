@@ -1,0 +1,117 @@
+"""Fleet scale and speed: start-up of 20 robots, lockstep speed for 1-50 robots, 50 robots to completion.
+
+Every figure comes from a real ``btfleet run`` (router, world, stations, robots as OS processes) and its
+``summary.json``:
+
+- start-up: wall seconds from spawning 20 robots to all 20 registered with the world (goal <= 5 s);
+- lockstep speed: simulated over wall seconds while running, for 1, 5, 10, 20 and 50 robots with 3
+  tasks each on ``paper`` (goal >= 50x for 10 robots and 30 tasks), capped at ``--sim-s`` simulated
+  seconds each;
+- completion: 50 robots, 5 stations, one task each, run until every task is completed.
+
+Usage: ``python bench/fleet.py [--sizes 1,5,10,20,50] [--sim-s 60] [--no-completion]``. The last line
+is JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def btfleet_run(out: Path, *args: str, timeout: float = 1800) -> tuple[int, dict, float]:
+    cmd = [sys.executable, str(REPO / "cli.py"), "run", "--progress", "plain", "--results", str(out), *args]
+    t0 = time.monotonic()
+    proc = subprocess.run(
+        cmd, capture_output=True, text=True, timeout=timeout, env={**os.environ, "PYTHONPATH": str(REPO)}
+    )
+    wall = time.monotonic() - t0
+    path = out / "summary.json"
+    if not path.exists():
+        raise SystemExit(
+            f"btfleet run {' '.join(args)} wrote no summary:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+        )
+    return proc.returncode, json.loads(path.read_text()), wall
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--sizes", default="1,5,10,20,50")
+    ap.add_argument("--sim-s", type=float, default=60.0, help="simulated seconds per speed run")
+    ap.add_argument("--no-completion", action="store_true", help="skip the 50-robot run to completion")
+    ap.add_argument("--seed", type=int, default=1)
+    a = ap.parse_args()
+    out: dict = {"cpus": os.cpu_count(), "load_avg_1m_at_start": round(os.getloadavg()[0], 2)}
+    with tempfile.TemporaryDirectory(prefix="btfleet-bench-") as tmp:
+        tmp = Path(tmp)
+        # 1. Start-up of 20 robots (no tasks: the run ends once they are registered).
+        code, s, wall = btfleet_run(tmp / "startup", "--robots", "20", "--tasks-per-robot", "0", "--seed", str(a.seed))
+        reg = s["wall"]["startup"]["robots_registered_s"]
+        rss = [v for v in s["robot_peak_rss_mb"].values() if v is not None]
+        out["startup_20"] = {"robots_registered_s": reg, "goal_s": 5.0, "met": reg <= 5.0,
+                             "robot_peak_rss_mb_max": max(rss, default=None), "run_wall_s": round(wall, 2)}  # fmt: skip
+        print(f"20 robots registered in {reg:.2f} s wall (goal <= 5 s); peak RSS per robot up to "
+              f"{max(rss, default=0):.1f} MB", flush=True)  # fmt: skip
+
+        # 2. Lockstep speed by fleet size.
+        speed = {}
+        for n in [int(v) for v in a.sizes.split(",") if v]:
+            args = [
+                "--robots",
+                str(n),
+                "--tasks-per-robot",
+                "3",
+                "--seed",
+                str(a.seed),
+                "--sim-time-limit",
+                f"{a.sim_s:g}",
+            ]
+            if n >= 20:
+                args += ["--stations", "5" if n >= 50 else "2"]
+            code, s, wall = btfleet_run(tmp / f"speed{n}", *args)
+            cpu = s["wall"].get("cpu_s", {})
+            robots_cpu = sum(v for k, v in cpu.items() if k.startswith("robot@"))
+            speed[n] = {
+                "sim_over_wall": s["sim_over_wall"],
+                "sim_s": s["sim_time_s"],
+                "tasks": s["tasks"]["total"],
+                "completed": s["tasks"]["completed"],
+                "cpu_s": {
+                    "robots": round(robots_cpu, 1),
+                    "world": cpu.get("world"),
+                    "runner": cpu.get("runner"),
+                    "stations": round(sum(v for k, v in cpu.items() if k.startswith("station@")), 1),
+                    "router": cpu.get("router"),
+                },  # fmt: skip
+            }
+            print(f"lockstep {n:>2} robots, {s['tasks']['total']:>3} tasks: {s['sim_over_wall']:6.2f}x real time "
+                  f"({s['sim_time_s']:.0f} sim s; CPU s robots {robots_cpu:.1f}, world {cpu.get('world')}, "
+                  f"runner {cpu.get('runner')})", flush=True)  # fmt: skip
+        out["lockstep_speed"] = speed
+        if 10 in speed:
+            out["lockstep_10_goal_50x_met"] = speed[10]["sim_over_wall"] >= 50
+
+        # 3. Fifty robots, five stations, to completion.
+        if not a.no_completion:
+            code, s, wall = btfleet_run(tmp / "fifty", "--robots", "50", "--stations", "5", "--tasks-per-robot", "1",
+                                        "--seed", str(a.seed), "--sim-time-limit", "3600")  # fmt: skip
+            t = s["tasks"]
+            out["fifty_robots"] = {"exit": code, "tasks": t, "makespan_s": s["makespan_s"], "wall_s": round(wall, 1),
+                                   "sim_over_wall": s["sim_over_wall"], "ended": s["ended"],
+                                   "collisions": s["collisions"], "help_calls": s["help_calls"]}  # fmt: skip
+            print(f"50 robots, 5 stations: {t['completed']}/{t['total']} completed, {t['failed']} failed, "
+                  f"{t['lost']} lost; makespan {s['makespan_s']:.0f} sim s in {wall:.0f} s wall ({s['ended']})",
+                  flush=True)  # fmt: skip
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
