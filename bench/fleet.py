@@ -90,7 +90,7 @@ def main() -> None:
                     "runner": cpu.get("runner"),
                     "stations": round(sum(v for k, v in cpu.items() if k.startswith("station@")), 1),
                     "router": cpu.get("router"),
-                },  # fmt: skip
+                },
             }
             print(f"lockstep {n:>2} robots, {s['tasks']['total']:>3} tasks: {s['sim_over_wall']:6.2f}x real time "
                   f"({s['sim_time_s']:.0f} sim s; CPU s robots {robots_cpu:.1f}, world {cpu.get('world')}, "
