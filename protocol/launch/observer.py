@@ -85,6 +85,8 @@ class Observer:
         self._states: set[tuple[str, str, str | None, int]] = set()
         self._help_last: dict[str, tuple[float, str, str | None]] = {}
         self._trained: dict[str, float | None] = {}
+        #: Set when the runner stops the fleet: processes leaving then are not news.
+        self.stopping = False
         k = node.keys
         node.subscribe(
             [
@@ -134,7 +136,7 @@ class Observer:
     def _liveliness(self, item: LivelinessChange) -> None:
         before = self.alive.get((item.role, item.id))
         self.alive[(item.role, item.id)] = item.alive
-        if before and not item.alive and item.role in ("robot", "station"):
+        if before and not item.alive and item.role in ("robot", "station") and not self.stopping:
             self.event(self.t, f"{item.role}_vanished", id=item.id, wall=True)
 
     def _message(self, env: Envelope) -> None:

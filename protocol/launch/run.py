@@ -511,6 +511,9 @@ class Runner:
         """Stop robots, stations, world, router in that order; return the world's metrics line if it printed one."""
         grace = 0.5 if self.interrupted > 1 else self.sc.stop_grace_s
         self._sample_rss()
+        if self.obs is not None:
+            self.obs.pump()
+            self.obs.stopping = True
         metrics = None
         for stage in reversed(STAGES):
             sup = self.sups.get(stage)
