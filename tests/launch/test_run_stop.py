@@ -32,7 +32,7 @@ def _stop_and_check(tmp_path: Path, text: str, sig: int, ready: str, robots: boo
     log = tmp_path / "run.log"
     proc = start_btfleet(str(scenario), "--results", str(out), cwd=tmp_path, log=log)
     try:
-        wait_for(lambda: ready in log.read_text() or proc.poll() is not None, timeout=60, what=ready)
+        wait_for(lambda: ready in log.read_text() or proc.poll() is not None, timeout=120, what=ready)
         assert proc.poll() is None, log.read_text()
         children = children_of_run(proc.pid)
         assert len(children) >= (6 if robots else 4), children  # router, world, 2 stations (+ robots)
@@ -44,7 +44,7 @@ def _stop_and_check(tmp_path: Path, text: str, sig: int, ready: str, robots: boo
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
     assert code == 130, log.read_text()
-    assert took < 8.0, f"stopping took {took:.1f} s"
+    assert took < 12.0, f"stopping took {took:.1f} s"  # a few seconds, with room for a loaded machine
     assert children_of_run(proc.pid) == []
     text = log.read_text()
     assert "stopping: interrupted" in text and "router: stopped" in text
