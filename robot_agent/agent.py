@@ -21,6 +21,7 @@ from pathlib import Path
 
 from protocol import keys
 from protocol.keys import WORLD_ID
+from protocol.lockstep import StepGate
 from protocol.messages import (
     BtTreeRequest,
     ClockMode,
@@ -50,6 +51,10 @@ log = logging.getLogger("btfleet.robot")
 #: Who claims to speak must be who the message says it is from.
 _SPEAKER_FIELD = {"bid": "robot", "ack": "robot", "transfer_ack": "robot", "announce": "auctioneer",
                   "award": "auctioneer", "transfer": "from_robot", "dock": "station", "info": "station"}  # fmt: skip
+
+
+#: Wall seconds to wait for this step's state before stepping without it (a lost message, never a decision).
+_STATE_WAIT_S = 10.0
 
 
 @dataclass
@@ -113,6 +118,10 @@ class RobotAgent:
         self.lockstep = False
         self.done_step = -1
         self.tick_no = 0
+        #: Lockstep: inputs wait here until two steps after their stamp (protocol.lockstep).
+        self.gate = StepGate()
+        #: How far decisions trail the clock (0 when free-running); auction deadlines wait this much longer.
+        self.lag = 0.0
         # What the robot holds and knows.
         self.assignment = None
         self.carrying: str | None = None
@@ -215,12 +224,32 @@ class RobotAgent:
         while not stop.is_set():
             self.node.inbox.wait(0.02)
             for item in self.node.inbox.drain():
-                self._dispatch(item)
+                if self._gated(item):
+                    self.gate.hold(item)
+                else:
+                    self._dispatch(item)
             if self._step_ready():
+                self._release_inputs()
                 self.step()
                 steps += 1
                 if max_steps is not None and steps >= max_steps:
                     return
+
+    def _gated(self, item) -> bool:
+        """Everything but the world's clock and states, queries and liveliness waits for its step."""
+        if isinstance(item, LivelinessChange) or item.query is not None or item.parts.role == "world":
+            return False
+        return self.clock is None or self.clock.mode == ClockMode.LOCKSTEP
+
+    def _release_inputs(self) -> None:
+        c = self.clock
+        if c.mode == ClockMode.LOCKSTEP:
+            self.lag = self.gate.lag(c)
+            ready = self.gate.release(c)
+        else:
+            self.lag, ready = 0.0, self.gate.release_all()
+        for item in ready:
+            self._dispatch(item)
 
     def _step_ready(self) -> bool:
         c = self.clock
@@ -230,7 +259,7 @@ class RobotAgent:
         if state is not None and (c.mode != ClockMode.LOCKSTEP or state.step >= c.step):
             return True
         # Lockstep: this step's state is normally in already; never stall the world on a lost one.
-        if time.monotonic() - self._clock_wall > 1.0:
+        if time.monotonic() - self._clock_wall > _STATE_WAIT_S:
             if state is None:
                 self._step_done(c)
                 return False
@@ -400,6 +429,11 @@ class RobotAgent:
             self._checks[name] = cached
         return cached[2]
 
+    def _can_reach_goal(self):
+        route = self.executor.remaining_route()
+        following = self.driver.remaining(self.platform.pose(), route[1]) if len(route) > 1 else None
+        return self.cid.can_reach(route, self.battery(), self.speed(), following)
+
     def can_continue(self) -> bool:
         """CanContinue: FB > 0 along the rest of the task; once false it stays false for this task."""
         a = self.assignment
@@ -409,8 +443,7 @@ class RobotAgent:
             self.why = (HelpReason.BATTERY, self.continue_reason)
             return False
         done = sum(s.done for s in a.task.body)
-        result = self._check("continue", (a.auction_id, done), lambda: self.cid.can_reach(
-            self.executor.remaining_route(), self.battery(), self.speed()))  # fmt: skip
+        result = self._check("continue", (a.auction_id, done), self._can_reach_goal)
         if not result.ok:
             self._cannot_continue = a.auction_id
             self.continue_reason = result.reason

@@ -9,6 +9,7 @@ row find nothing, the drive fails.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import logging
 import math
 from dataclasses import dataclass
@@ -84,6 +85,19 @@ class Driver:
 
     def stop(self) -> None:
         self.goal, self.follower = None, None
+
+    def remaining(self, pose: Pose, goal: Point) -> tuple[float, int] | None:
+        """Length and segment count of the rest of the current path, if it leads to ``goal``.
+
+        CanContinue needs this every check; reading it off the path being followed costs nothing,
+        where a fresh plan costs milliseconds.
+        """
+        f = self.follower
+        if f is None or self.goal is None or math.dist(goal, self.goal) > 1e-6:
+            return None
+        rest = f.path[f.index :]
+        d = math.dist((pose.x, pose.y), rest[0]) + sum(math.dist(a, b) for a, b in itertools.pairwise(rest))
+        return d, max(1, len(rest))
 
     def _plan(self, pose: Pose, scan: RangeScan | None, t: float) -> bool:
         start = (pose.x, pose.y)

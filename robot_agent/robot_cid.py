@@ -86,6 +86,8 @@ class RobotCID:
         self.avg_speed = default_speed
         self.trained_at: float | None = None
         self.rows_written = 0
+        #: Static plans between fixed points, (xa, ya, xb, yb) rounded to 1 cm -> (d, np) or None.
+        self._legs: dict[tuple, tuple[float, int] | None] = {}
 
     def close(self) -> None:
         self.store.close()
@@ -105,21 +107,39 @@ class RobotCID:
             capabilities=self.capabilities,
         )
 
-    def route(self, points: list[Point]) -> tuple[float, int] | None:
-        """Length and segment count of the static path through ``points``, or None if a stretch is blocked."""
-        d, n = 0.0, 0
-        for a, b in itertools.pairwise(points):
-            if math.dist(a, b) < 1e-6:
+    def route(self, points: list[Point], first_leg: tuple[float, int] | None = None) -> tuple[float, int] | None:
+        """Length and segment count of the static path through ``points``, or None if a stretch is blocked.
+
+        ``first_leg`` replaces the plan of the first stretch (the path the robot already follows).
+        Stretches between fixed points (the task's own sub-task points) are planned once and cached.
+        """
+        d, n = first_leg if first_leg is not None else (0.0, 0)
+        for i, (a, b) in enumerate(itertools.pairwise(points)):
+            if (i == 0 and first_leg is not None) or math.dist(a, b) < 1e-6:
                 continue
-            plan = self.planner.plan(a, b, dynamic=False)
-            if plan is None:
+            leg = self._leg(a, b, cache=i > 0)
+            if leg is None:
                 return None
-            d, n = d + plan.d, n + plan.np
+            d, n = d + leg[0], n + leg[1]
         return d, n
 
-    def can_reach(self, points: list[Point], battery: float, speed: float) -> CheckResult:
+    def _leg(self, a: Point, b: Point, cache: bool) -> tuple[float, int] | None:
+        key = (round(a[0], 2), round(a[1], 2), round(b[0], 2), round(b[1], 2))
+        if cache and key in self._legs:
+            return self._legs[key]
+        plan = self.planner.plan(a, b, dynamic=False)
+        leg = None if plan is None else (plan.d, plan.np)
+        if cache:
+            if len(self._legs) >= 256:
+                self._legs.pop(next(iter(self._legs)))
+            self._legs[key] = leg
+        return leg
+
+    def can_reach(
+        self, points: list[Point], battery: float, speed: float, first_leg: tuple[float, int] | None = None
+    ) -> CheckResult:
         """CanContinue: one virtual task from the pose along the rest of the task; FB > 0 (seed 3.3.5)."""
-        route = self.route(points)
+        route = self.route(points, first_leg)
         if route is None:
             return CheckResult(False, -math.inf, math.inf, math.inf, "no path along the rest of the task")
         leg = evaluate_leg(self.slot.model, "continue", route[0], route[1], battery, speed)

@@ -98,7 +98,7 @@ class Transfer:
                 return FAILURE
             self._open(a)
         r = self.round
-        if r.phase == "collecting" and (ag.now >= r.deadline or (r.bids and r.expected <= set(r.bids))):
+        if r.phase == "collecting" and (ag.now >= r.deadline + ag.lag or (r.bids and r.expected <= set(r.bids))):
             self._close(r)
         if r.phase == "awarding" and ag.now - r.sent_at >= self.cfg.resend_s:
             if r.attempts >= self.cfg.award_attempts:

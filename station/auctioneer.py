@@ -168,6 +168,8 @@ class Auctioneer:
         #: Robots calling for help: not expected to bid, never awarded.
         self.distressed: set[str] = set()
         self.now: float | None = None
+        #: Lockstep: inputs are acted on this long after their stamp, so deadlines wait as long.
+        self.lag = 0.0
         #: Holders not yet seen alive after a restart, and until when they may appear.
         self.unconfirmed: set[str] = set()
         self.grace_until: float | None = None
@@ -200,6 +202,10 @@ class Auctioneer:
         return len(self._queued) + len(self.rounds)
 
     # Events ------------------------------------------------------------------------------------------
+    def advance(self, t: float) -> None:
+        """Move simulated time to ``t`` without deciding anything yet (inputs of the step come first)."""
+        self.now = max(t, self.now) if self.now is not None else t
+
     def clock(self, t: float) -> None:
         """Simulated time moved to ``t``: close due rounds, re-send awards, announce due tasks."""
         self.now = max(t, self.now) if self.now is not None else t
@@ -331,7 +337,7 @@ class Auctioneer:
                 self.robot_lost(robot, "gone while the station was down")
         for rnd in list(self.rounds.values()):
             if rnd.collecting:
-                if self.now >= rnd.deadline or self._everyone_answered(rnd):
+                if self.now >= rnd.deadline + self.lag or self._everyone_answered(rnd):
                     self._close(rnd)
                 elif self._waiting(rnd) and self.now - rnd.last_announce >= self.config.announce_retry_s:
                     rnd.last_announce = self.now

@@ -25,6 +25,7 @@ from pathlib import Path
 from protocol import keys
 from protocol.codec import ProtocolError, decode, encode
 from protocol.keys import WORLD_ID
+from protocol.lockstep import StepGate
 from protocol.messages import (
     Clock,
     ClockMode,
@@ -83,6 +84,8 @@ class StationServer:
         self.area: Area | None = Area(config.bounds) if config.bounds else None
         self.node = Node(settings, config.fleet, "station", config.id)
         self.clock: Clock | None = None
+        #: Lockstep: inputs wait here until two steps after their stamp (protocol.lockstep).
+        self.gate = StepGate()
         self._maps: collections.deque = collections.deque()
         self._pending: tuple[list[TaskSubmission], str] | None = None
         self._map_asked = -1e18
@@ -156,13 +159,25 @@ class StationServer:
                 while self._maps:
                     self._take_map(self._maps.popleft())
                 for item in self.node.inbox.drain():
-                    try:
-                        self._handle(item)
-                    except Exception:  # a bug must not take the station down with the fleet's tasks
-                        log.exception("failed to handle %s", getattr(item, "key", item))
+                    if self._gated(item):
+                        self.gate.hold(item)
+                    else:
+                        self._safely(self._handle, item)
                 self._flush()
         finally:
             self.close()
+
+    def _safely(self, handle, item) -> None:
+        try:
+            handle(item)
+        except Exception:  # a bug must not take the station down with the fleet's tasks
+            log.exception("failed to handle %s", getattr(item, "key", item))
+
+    def _gated(self, item: Envelope | LivelinessChange) -> bool:
+        """In lockstep, stamped inputs wait for their step (protocol.lockstep); queries and the clock do not."""
+        if isinstance(item, LivelinessChange) or item.query is not None or item.parts.topic is keys.CLOCK:
+            return False
+        return self.clock is None or self.clock.mode == ClockMode.LOCKSTEP
 
     def close(self) -> None:
         try:
@@ -223,6 +238,12 @@ class StationServer:
 
     def _tick(self, clock: Clock) -> None:
         self.clock = clock
+        lockstep = clock.mode == ClockMode.LOCKSTEP
+        # Inputs of this step are handled at this step's time, so what they cause is stamped with it.
+        self.auction.lag = self.gate.lag(clock) if lockstep else 0.0
+        self.auction.advance(clock.t)
+        for item in self.gate.release(clock) if lockstep else self.gate.release_all():
+            self._safely(self._handle, item)
         self.auction.clock(clock.t)
         t = self.auction.t
         if self._dock_suspects:

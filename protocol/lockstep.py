@@ -1,0 +1,66 @@
+"""Lockstep ordering: act only on inputs stamped at least two steps before the current one.
+
+Through one router, messages keep their order per link, but a process's
+subscribers call back on separate threads, so a message sent in step k can be
+drained after the world's ``Clock(k + 1)``. It can never be later than
+``Clock(k + 2)``: the world publishes that only after every participant
+reported step k + 1 done, and each participant sends what it stamps k before
+its ``StepDone(k + 1)``. So at clock time T a participant releases the inputs
+stamped at or before ``T - 2 dt``, sorted by (stamp, key, arrival), and two
+lockstep runs with the same seed see the same inputs at the same steps.
+
+The rule for senders: stamp every message with the simulated time of the step
+during which it is published (``t``, or ``stamp`` for world states).
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+from typing import Any
+
+from .messages import Clock
+
+#: Steps between a message's stamp and the step that acts on it.
+LAG_STEPS = 2
+
+
+def stamp_of(msg: Any) -> float:
+    """A message's simulated-time stamp (``t``, else ``stamp``, else 0)."""
+    t = getattr(msg, "t", None)
+    if t is None:
+        t = getattr(msg, "stamp", 0.0)
+    return float(t)
+
+
+class StepGate:
+    """Holds stamped envelopes until the clock is ``LAG_STEPS`` steps past their stamp."""
+
+    def __init__(self, lag_steps: int = LAG_STEPS) -> None:
+        self.lag_steps = lag_steps
+        self._held: list[tuple[float, str, int, Any]] = []
+        self._arrival = itertools.count()
+
+    def __len__(self) -> int:
+        return len(self._held)
+
+    def lag(self, clock: Clock) -> float:
+        """How far, in simulated seconds, decisions trail the clock."""
+        return self.lag_steps * clock.dt
+
+    def hold(self, envelope: Any) -> None:
+        heapq.heappush(self._held, (stamp_of(envelope.msg), envelope.key, next(self._arrival), envelope))
+
+    def release(self, clock: Clock) -> list[Any]:
+        """Everything stamped at or before ``clock.t - lag``, in (stamp, key, arrival) order."""
+        limit = clock.t - self.lag(clock) + 1e-9
+        out = []
+        while self._held and self._held[0][0] <= limit:
+            out.append(heapq.heappop(self._held)[3])
+        return out
+
+    def release_all(self) -> list[Any]:
+        """Everything held, in order (free-running mode has no gate)."""
+        out = [entry[3] for entry in sorted(self._held)]
+        self._held.clear()
+        return out
