@@ -12,6 +12,7 @@ import typer
 
 from protocol import options
 from protocol.cli import app as protocol_app
+from protocol.dashboard import cli as dashboard_cli
 from protocol.launch import cli as launch_cli
 from robot_agent.bt.cli import app as bt_app
 from robot_agent.cid.cli import app as cid_app
@@ -28,6 +29,15 @@ app.add_typer(bt_app, name="bt")
 app.command("world")(world_cli.world)
 launch_cli.register(app)  # up, ps, logs, down
 app.add_typer(cid_app, name="cid")
+
+
+def _studio_api():
+    from robot_agent.bt.studio.app import make_app
+
+    return make_app()
+
+
+app.command("dashboard")(dashboard_cli.command(mounts={"/studio/api": _studio_api}))
 
 
 @app.command("router")
