@@ -1,0 +1,66 @@
+// The dashboard page: one WebSocket brings the fleet's sections (only those that changed, at most the
+// server's push rate); the fleet view, the robot view and the BT studio draw from them. Nothing typed or
+// clicked here is sent to the fleet: the socket is read-only for the page.
+
+import { FleetView } from "./fleet.js";
+import { RobotView } from "./robot.js";
+import { Studio } from "./studio.js";
+import { simulateDocument } from "./btsim.js";
+
+const store = { frames: 0, connected: false };
+let selectedRobot = null;
+
+const robotView = new RobotView(store, { openInStudio: (xml, name) => { showTab("studio"); studio.openXml(xml, name); } });
+const fleet = new FleetView(store, { onSelectRobot: id => selectRobot(id) });
+const studio = new Studio({ store, selectedRobot: () => selectedRobot || robotView.robot });
+
+function selectRobot(id) {
+  selectedRobot = id;
+  fleet.select(id);
+  robotView.show(id);
+}
+
+function showTab(name) {
+  for (const b of document.querySelectorAll(".tab")) b.classList.toggle("active", b.dataset.tab === name);
+  for (const p of document.querySelectorAll(".tab-page")) p.classList.toggle("active", p.id === `tab-${name}`);
+  store.tab = name;
+  if (name === "studio") studio.el.focus();
+  if (name === "robot") robotView.drawTree();
+}
+for (const b of document.querySelectorAll(".tab")) b.addEventListener("click", () => showTab(b.dataset.tab));
+
+document.addEventListener("keydown", e => {
+  if (e.altKey && ["1", "2", "3"].includes(e.key)) { e.preventDefault(); showTab(["fleet", "robot", "studio"][Number(e.key) - 1]); return; }
+  if (store.tab === "studio") studio.onKey(e);
+  else if (e.key === "l" && !["INPUT", "SELECT"].includes(document.activeElement?.tagName)) fleet.setLive(true);
+});
+
+function onUpdate(sections) {
+  const changed = new Set(Object.keys(sections));
+  Object.assign(store, sections);
+  store.frames++;
+  if (changed.has("clock") && store.clock) {
+    const c = store.clock;
+    document.getElementById("clock").textContent = `t = ${c.t.toFixed(1)} s · step ${c.step} · ×${c.speed} ${c.mode}${c.running ? "" : " (paused)"}`;
+  }
+  if (changed.has("meta")) document.getElementById("fleet-name").textContent = `fleet ${store.meta.fleet}`;
+  fleet.update(changed);
+  robotView.update(changed);
+}
+
+function connect() {
+  const proto = location.protocol === "https:" ? "wss" : "ws";
+  const ws = new WebSocket(`${proto}://${location.host}/ws`);
+  const dot = document.getElementById("conn");
+  ws.onopen = () => { store.connected = true; dot.className = "conn on"; };
+  ws.onmessage = evt => {
+    const msg = JSON.parse(evt.data);
+    if (msg.type === "update") onUpdate(msg.sections);
+  };
+  ws.onclose = () => { store.connected = false; dot.className = "conn off"; setTimeout(connect, 1000); };
+}
+
+showTab("fleet");
+connect();
+// For tests and the browser console.
+window.btfleet = { store, fleet, robotView, studio, simulateDocument, showTab, selectRobot };

@@ -1,0 +1,268 @@
+// The fleet view: the map drawn from the world's occupancy grid, stations and docks, dynamic obstacles,
+// robots with heading, battery and state, task start and goal markers, help calls and alerts, a time
+// slider over the dashboard's recorded history, and the robots / tasks / help tables.
+
+import { svg } from "./btdraw.js";
+
+const fmt = (v, d = 1) => (v === null || v === undefined ? "–" : typeof v === "number" ? v.toFixed(d) : String(v));
+const esc = s => String(s ?? "").replace(/[&<>"]/g, c => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" })[c]);
+
+export class FleetView {
+  constructor(store, { onSelectRobot }) {
+    this.store = store;
+    this.onSelectRobot = onSelectRobot;
+    this.el = document.getElementById("map");
+    this.layers = {};
+    for (const name of ["grid", "stations", "tasks", "obstacles", "alerts", "robots", "help"]) {
+      this.layers[name] = svg("g", { class: `layer-${name}` }, this.el);
+    }
+    this.bounds = null;
+    this.live = true;
+    this.history = { frames: [], fetched: 0 };
+    this.selected = null;
+    this.slider = document.getElementById("slider");
+    this.slider.addEventListener("input", () => this.scrub());
+    document.getElementById("live").addEventListener("click", () => this.setLive(true));
+  }
+
+  // ---- coordinates: map metres (y up) -> SVG units (y down) -----------------------------------------------
+  Y(y) { return this.bounds.top - y; }
+
+  setBounds(x0, y0, x1, y1) {
+    const pad = 1;
+    this.bounds = { x0, y0, x1, y1, top: y1 };
+    this.el.setAttribute("viewBox", `${x0 - pad} ${-pad} ${x1 - x0 + 2 * pad} ${y1 - y0 + 2 * pad}`);
+    this.scale = Math.max(x1 - x0, y1 - y0) / 50;  // marker size relative to the seed's 50 m map
+  }
+
+  ensureBounds() {
+    if (this.bounds) return;
+    const pts = [];
+    const w = this.store.world || {};
+    for (const s of w.stations || []) pts.push([s.pose.x, s.pose.y]);
+    for (const r of Object.values(w.robots || {})) pts.push([r.x, r.y]);
+    if (!pts.length) pts.push([0, 0], [50, 50]);
+    const xs = pts.map(p => p[0]), ys = pts.map(p => p[1]);
+    this.setBounds(Math.min(0, ...xs), Math.min(0, ...ys), Math.max(10, ...xs) + 2, Math.max(10, ...ys) + 2);
+    this.provisional = true;
+  }
+
+  // ---- static layers -------------------------------------------------------------------------------------
+  drawMap(map) {
+    const { width, height, resolution, origin } = map;
+    this.setBounds(origin.x, origin.y, origin.x + width * resolution, origin.y + height * resolution);
+    this.provisional = false;
+    const cells = Uint8Array.from(atob(map.data), c => c.charCodeAt(0));
+    const canvas = document.createElement("canvas");
+    canvas.width = width; canvas.height = height;
+    const ctx = canvas.getContext("2d");
+    const img = ctx.createImageData(width, height);
+    let occupied = 0;
+    for (let row = 0; row < height; row++) {
+      const out = (height - 1 - row) * width;  // grid row 0 is the bottom row
+      for (let col = 0; col < width; col++) {
+        const v = (cells[row * width + col] << 24) >> 24;  // int8
+        const shade = v < 0 ? 200 : v >= 65 ? 58 : 255 - Math.round(v * 1.9);
+        if (v >= 65) occupied++;
+        const i = 4 * (out + col);
+        img.data[i] = img.data[i + 1] = img.data[i + 2] = shade;
+        img.data[i + 3] = 255;
+      }
+    }
+    ctx.putImageData(img, 0, 0);
+    const layer = this.layers.grid;
+    layer.replaceChildren();
+    svg("image", { href: canvas.toDataURL(), x: origin.x, y: this.Y(origin.y + height * resolution),
+                   width: width * resolution, height: height * resolution, preserveAspectRatio: "none",
+                   style: "image-rendering: pixelated", class: "grid-image" }, layer);
+    this.el.dataset.cells = String(width * height);
+    this.el.dataset.occupied = String(occupied);
+    this.drawStations();
+  }
+
+  drawStations() {
+    const layer = this.layers.stations;
+    layer.replaceChildren();
+    const sites = (this.store.map && this.store.map.stations) || (this.store.world || {}).stations || [];
+    const s = this.scale || 1;
+    for (const st of sites) {
+      const g = svg("g", { class: "station", "data-station": st.id }, layer);
+      svg("rect", { x: st.pose.x - 0.5 * s, y: this.Y(st.pose.y) - 0.5 * s, width: s, height: s }, g);
+      svg("text", { x: st.pose.x + 0.7 * s, y: this.Y(st.pose.y) + 0.3 * s, "font-size": 0.9 * s }, g).textContent = st.id;
+      for (const d of st.docks || []) svg("circle", { cx: d.x, cy: this.Y(d.y), r: 0.3 * s, class: "dock" }, g);
+    }
+  }
+
+  // ---- dynamic layers ------------------------------------------------------------------------------------
+  drawWorld(frame) {
+    this.ensureBounds();
+    const s = this.scale || 1;
+    const robots = this.layers.robots, obstacles = this.layers.obstacles;
+    robots.replaceChildren();
+    obstacles.replaceChildren();
+    for (const [id, x, y, r] of frame.obstacles || []) {
+      svg("circle", { cx: x, cy: this.Y(y), r, class: "obstacle", "data-obstacle": id }, obstacles);
+    }
+    const table = this.store.robots || {};
+    for (const [id, p] of Object.entries(frame.robots || {})) {
+      const row = table[id] || {};
+      const deg = -(p.theta * 180) / Math.PI;
+      const g = svg("g", {
+        class: `robot${id === this.selected ? " sel" : ""}`, "data-robot": id, "data-x": p.x, "data-y": p.y,
+        "data-theta": p.theta, "data-state": row.state || "", transform: `translate(${p.x} ${this.Y(p.y)})`,
+      }, robots);
+      const body = svg("g", { transform: `rotate(${deg})` }, g);
+      const rad = 0.8 * s;
+      svg("circle", { r: rad, class: "body" }, body);
+      svg("path", { d: `M ${rad * 1.5} 0 L ${rad * 0.3} ${-rad * 0.55} L ${rad * 0.3} ${rad * 0.55} Z`, class: "heading" }, body);
+      const battery = p.battery ?? row.battery;
+      if (battery !== undefined && battery !== null) {
+        svg("rect", { x: -rad, y: rad * 1.3, width: 2 * rad, height: 0.25 * s, class: "battery-bg" }, g);
+        svg("rect", { x: -rad, y: rad * 1.3, width: (2 * rad * battery) / 100, height: 0.25 * s, class: "battery",
+                      fill: battery < 20 ? "#d62828" : "#1a9a3a" }, g);
+      }
+      const label = svg("text", { x: rad * 1.4, y: -rad * 0.9, "font-size": 0.9 * s }, g);
+      label.textContent = `${id} ${row.state || ""}`;
+      label.setAttribute("font-size", 1.1 * s);
+      g.addEventListener("click", () => this.onSelectRobot(id));
+    }
+    this.el.dataset.robots = String(Object.keys(frame.robots || {}).length);
+  }
+
+  drawTasks() {
+    const layer = this.layers.tasks;
+    layer.replaceChildren();
+    const s = this.scale || 1;
+    if (!this.bounds) return;
+    for (const t of Object.values(this.store.tasks || {})) {
+      if (!t.start || !t.goal) continue;
+      const done = t.state === "completed" || t.state === "failed";
+      const g = svg("g", { class: `task${done ? " done" : ""}`, "data-task": t.id, "data-state": t.state }, layer);
+      svg("line", { x1: t.start[0], y1: this.Y(t.start[1]), x2: t.goal[0], y2: this.Y(t.goal[1]), class: "task-line" }, g);
+      svg("rect", { x: t.start[0] - 0.3 * s, y: this.Y(t.start[1]) - 0.3 * s, width: 0.6 * s, height: 0.6 * s, class: "task-start" }, g);
+      svg("circle", { cx: t.goal[0], cy: this.Y(t.goal[1]), r: 0.4 * s, class: "task-goal" }, g);
+      svg("text", { x: t.goal[0] + 0.5 * s, y: this.Y(t.goal[1]) - 0.4 * s, "font-size": 0.8 * s }, g).textContent = t.id;
+    }
+  }
+
+  drawHelp() {
+    const help = this.store.help || { calls: [], alerts: [] };
+    const s = this.scale || 1;
+    const calls = this.layers.help, alerts = this.layers.alerts;
+    calls.replaceChildren();
+    alerts.replaceChildren();
+    if (!this.bounds) return;
+    for (const c of help.calls) {
+      if (c.resolved) continue;
+      svg("circle", { cx: c.x, cy: this.Y(c.y), r: 1.2 * s, class: "help-marker", "data-robot": c.robot,
+                      "data-reason": c.reason }, calls);
+    }
+    for (const a of help.alerts.slice(0, 20)) {
+      if (a.x === null || a.x === undefined) continue;
+      svg("circle", { cx: a.x, cy: this.Y(a.y), r: 0.25 * s, class: "alert-marker", "data-kind": a.kind }, alerts);
+    }
+  }
+
+  // ---- time slider ---------------------------------------------------------------------------------------
+  setLive(on) {
+    this.live = on;
+    document.getElementById("live").classList.toggle("on", on);
+    if (on) this.redrawLive();
+  }
+
+  async scrub() {
+    this.setLive(false);
+    const t = Number(this.slider.value);
+    if (performance.now() - this.history.fetched > 2000) {
+      const r = await fetch("/api/history");
+      this.history = { frames: (await r.json()).frames, fetched: performance.now() };
+    }
+    const frames = this.history.frames;
+    let best = null;
+    for (const f of frames) { if (f.t <= t) best = f; else break; }
+    if (!best && frames.length) best = frames[0];
+    if (!best) return;
+    const robots = {};
+    for (const [id, x, y, theta, battery] of best.robots) robots[id] = { x, y, theta, battery };
+    this.drawWorld({ robots, obstacles: best.obstacles });
+    document.getElementById("slider-t").textContent = `t = ${best.t.toFixed(1)} s (replay)`;
+  }
+
+  updateSlider() {
+    const clock = this.store.clock;
+    if (!clock) return;
+    this.slider.max = String(clock.t);
+    if (this.live) {
+      this.slider.value = String(clock.t);
+      document.getElementById("slider-t").textContent = `t = ${clock.t.toFixed(1)} s`;
+    }
+    document.getElementById("speed").textContent = `×${fmt(clock.speed, 1)} ${clock.mode}`;
+  }
+
+  redrawLive() {
+    if (this.live && this.store.world) this.drawWorld(this.store.world);
+  }
+
+  // ---- tables --------------------------------------------------------------------------------------------
+  drawRobotsTable() {
+    const body = document.querySelector("#robots-table tbody");
+    const rows = Object.values(this.store.robots || {});
+    body.innerHTML = rows.map(r => {
+      const pct = r.battery ?? 0;
+      const bar = r.battery === null ? "–" :
+        `<span class="bar${pct < 20 ? " low" : ""}"><i style="width:${pct}%"></i></span>${fmt(r.battery, 0)} %`;
+      return `<tr data-robot="${esc(r.id)}" class="${r.id === this.selected ? "sel" : ""}${r.help ? " alert" : ""}">
+        <td>${esc(r.id)}</td><td class="state-${esc(r.state)}">${esc(r.state)}</td><td>${bar}</td>
+        <td>${esc(r.task ?? "–")}</td><td>${fmt(r.distance, 1)} m</td>
+        <td>${esc(r.last_bid ?? "–")}${r.last_bid_task ? ` <span class="muted">${esc(r.last_bid_task)}</span>` : ""}</td>
+        <td>${esc(r.cid_rows ?? "–")}</td><td>${r.cid_trained_at === null ? "–" : fmt(r.cid_trained_at, 0) + " s"}</td></tr>`;
+    }).join("");
+    for (const tr of body.querySelectorAll("tr")) tr.addEventListener("click", () => this.onSelectRobot(tr.dataset.robot));
+  }
+
+  drawTasksTable() {
+    const body = document.querySelector("#tasks-table tbody");
+    const pt = p => (p ? `(${fmt(p[0], 1)}, ${fmt(p[1], 1)})` : "–");
+    body.innerHTML = Object.values(this.store.tasks || {}).map(t => {
+      const done = t.state === "completed" || t.state === "failed";
+      return `<tr data-task="${esc(t.id)}" data-state="${esc(t.state)}" class="${done ? "done" : ""}">
+        <td>${esc(t.id)}</td><td class="state-${esc(t.state)}">${esc(t.state)}</td><td>${esc(t.robot ?? "–")}</td>
+        <td>${pt(t.start)}</td><td>${pt(t.goal)}</td>
+        <td class="dT">${fmt(t.dT_pred, 2)} / ${fmt(t.dT_actual, 2)}</td><td class="dB">${fmt(t.dB_pred, 2)} / ${fmt(t.dB_actual, 2)}</td></tr>`;
+    }).join("");
+  }
+
+  drawHelpTable() {
+    const help = this.store.help || { calls: [], alerts: [] };
+    const body = document.querySelector("#help-table tbody");
+    const calls = help.calls.map(c => `<tr class="${c.resolved ? "" : "alert"}" data-robot="${esc(c.robot)}" data-kind="help">
+      <td>${fmt(c.t, 1)}</td><td>${esc(c.robot)}</td><td>help${c.resolved ? " (resolved)" : ""}</td>
+      <td>${esc(c.reason)}${c.text ? ": " + esc(c.text) : ""}</td><td>(${fmt(c.x, 1)}, ${fmt(c.y, 1)})</td></tr>`);
+    const alerts = help.alerts.map(a => `<tr data-robot="${esc(a.robot ?? "")}" data-kind="${esc(a.kind)}">
+      <td>${fmt(a.t, 1)}</td><td>${esc(a.robot ?? "–")}</td><td>${esc(a.kind)}</td>
+      <td>${esc(a.other)}${a.detail ? " " + esc(a.detail) : ""}</td><td>${a.x === null ? "–" : `(${fmt(a.x, 1)}, ${fmt(a.y, 1)})`}</td></tr>`);
+    body.innerHTML = [...calls, ...alerts].join("");
+  }
+
+  // ---- one update from the WebSocket ---------------------------------------------------------------------
+  update(changed) {
+    if (changed.has("map") && this.store.map) {
+      this.drawMap(this.store.map);
+      changed.add("tasks"); changed.add("help"); changed.add("world");
+    }
+    if (changed.has("world")) {
+      if (!this.store.map && this.layers.stations.childElementCount === 0) { this.ensureBounds(); this.drawStations(); }
+      this.redrawLive();
+    }
+    if (changed.has("clock")) this.updateSlider();
+    if (changed.has("robots")) { this.drawRobotsTable(); this.redrawLive(); }
+    if (changed.has("tasks")) { this.drawTasks(); this.drawTasksTable(); }
+    if (changed.has("help")) { this.drawHelp(); this.drawHelpTable(); }
+  }
+
+  select(id) {
+    this.selected = id;
+    this.drawRobotsTable();
+    this.redrawLive();
+  }
+}
