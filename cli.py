@@ -16,6 +16,7 @@ from protocol.dashboard import cli as dashboard_cli
 from protocol.launch import cli as launch_cli
 from robot_agent.bt.cli import app as bt_app
 from robot_agent.cid.cli import app as cid_app
+from station import cli as station_cli
 from world_server import cli as world_cli
 
 app = typer.Typer(
@@ -29,6 +30,9 @@ app.add_typer(bt_app, name="bt")
 app.command("world")(world_cli.world)
 launch_cli.register(app)  # up, ps, logs, down
 app.add_typer(cid_app, name="cid")
+app.command("station")(station_cli.station)
+app.add_typer(station_cli.tasks_app, name="tasks")
+app.add_typer(station_cli.help_app, name="help")
 
 
 def _studio_api():
