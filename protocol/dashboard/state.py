@@ -488,9 +488,14 @@ class FleetState:
         self.touch("tasks")
 
     def _on_bt_status(self, msg: BtStatus, env: Envelope) -> None:
-        entry = self.bt.setdefault(msg.robot, {"tick": 0, "t": 0.0, "root": 0, "statuses": {}})
-        if msg.tick < entry["tick"]:
-            entry["statuses"] = {}  # the robot restarted: its earlier statuses mean nothing now
+        """Apply a tick's changes; a keyframe (``full``) replaces everything, a gap in ticks marks the
+        statuses partial until the next keyframe (changes alone cannot say what was missed)."""
+        entry = self.bt.setdefault(msg.robot, {"tick": 0, "t": 0.0, "root": 0, "statuses": {}, "partial": True})
+        if msg.full or msg.tick < entry["tick"]:
+            entry["statuses"] = {}  # a keyframe, or the robot restarted: earlier statuses mean nothing now
+            entry["partial"] = not msg.full
+        elif msg.tick != entry["tick"] + 1:
+            entry["partial"] = True
         statuses = entry["statuses"]
         for node_id, status in msg.changes:
             if status == 0:

@@ -37,13 +37,18 @@ class BtTree(Message, kw_only=True):
 
 
 class BtStatus(Message, kw_only=True):
-    """The status changes of one tick, compact: ``changes`` is a list of (node id, status)."""
+    """The status changes of one tick, compact: ``changes`` is a list of (node id, status).
+
+    With ``full`` the message is a keyframe: ``changes`` lists every node the tick reached and every
+    other node is IDLE, so a monitor that joins mid-run (or missed a tick) knows the whole tree again.
+    """
 
     robot: Id
     tick: Count
     t: SimTime
     root: NodeStatus
     changes: list[tuple[Count, NodeStatus]] = []
+    full: bool = False
 
 
 class BtTreeRequest(Message, kw_only=True):

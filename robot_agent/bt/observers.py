@@ -62,16 +62,22 @@ class ChangeRecorder:
         self.ticks.append((tree.tick_count, tree.status, list(changes)))
 
 
-def bt_status_message(robot: str, tree: Tree, changes: list[tuple[int, int]]):
-    """A ``protocol`` ``BtStatus`` for this tick (``t`` is the tree's clock, the simulation time)."""
+def bt_status_message(robot: str, tree: Tree, changes: list[tuple[int, int]], full: bool = False):
+    """A ``protocol`` ``BtStatus`` for this tick (``t`` is the tree's clock, the simulation time).
+
+    With ``full`` it is a keyframe of the last tick's whole snapshot (``changes`` is then ignored): send
+    one every few seconds so monitors that joined late or missed a message see the whole tree.
+    """
     from protocol.messages.bt import BtStatus, NodeStatus
 
+    pairs = sorted(tree.last_snapshot.items()) if full else changes
     return BtStatus(
         robot=robot,
         tick=tree.tick_count,
         t=float(tree.clock()),
         root=NodeStatus(tree.status),
-        changes=[(i, NodeStatus(s)) for i, s in changes],
+        changes=[(i, NodeStatus(s)) for i, s in pairs],
+        full=full,
     )
 
 

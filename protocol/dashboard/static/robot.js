@@ -124,7 +124,8 @@ export class RobotView {
     for (const n of byId.values()) drawNode(nodes, n, boxes.get(n), st(n), { "data-node-id": n.id, "data-name": n.name });
     const running = Object.values(statuses).filter(s => s === RUNNING).length;
     document.getElementById("robot-summary").textContent = live
-      ? `tick ${live.tick} at t = ${live.t.toFixed(1)} s · root ${["idle", "running", "success", "failure"][live.root]} · ${running} running`
+      ? `tick ${live.tick} at t = ${live.t.toFixed(1)} s · root ${["idle", "running", "success", "failure"][live.root]} · ${running} running` +
+        (live.partial ? " · partial: ticks were missed, waiting for the robot's next keyframe" : "")
       : "no BT_STATUS heard from this robot yet";
     el.dataset.robot = this.robot;
     el.dataset.tick = live ? String(live.tick) : "";
