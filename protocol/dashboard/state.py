@@ -218,10 +218,12 @@ class FleetState:
             handler = self._HANDLERS.get(type(item.msg))
             if handler is None:
                 self.dropped[type(item.msg).__name__] += 1
+                self.touch("meta")
                 return
             handler(self, item.msg, item)
         except (ValueError, TypeError, KeyError, AttributeError) as exc:  # never let one message stop the loop
             self.errors[f"{type(item).__name__}: {type(exc).__name__}"] += 1
+            self.touch("meta")
 
     def robot(self, robot_id: str) -> RobotRow:
         row = self.robots.get(robot_id)
@@ -479,6 +481,7 @@ class FleetState:
             ]
             if not errors or errors[-1][0] != point[0]:
                 errors.append(point)
+                self.touch("meta")
         self.touch("tasks", "robots")
 
     def _on_transfer(self, msg: TaskTransfer, env: Envelope) -> None:

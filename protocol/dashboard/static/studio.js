@@ -531,6 +531,12 @@ export class Studio {
     this.render();
   }
 
+  doubleClick(uid) {
+    const n = this.graph.nodes[uid];
+    if (n && n.subtree && this.doc.trees[n.id]) { this.current = n.id; this.selection = []; this.render(); return; }
+    this.toggleLeaf(uid);
+  }
+
   toggleLeaf(uid) {
     const node = this.graph.nodes[uid];
     if (!node || !this.scriptable(node)) return;
@@ -866,6 +872,17 @@ export class Studio {
         this.drag = { kind: "link", from: handle.dataset.handle, start: p };
       } else if (nodeEl) {
         const uid = nodeEl.dataset.uid;
+        // a double click, detected here: every click redraws the canvas, so the browser's own
+        // dblclick would not find the same element twice
+        const now = performance.now();
+        const last = this.lastDown;
+        this.lastDown = { uid, t: now };
+        if (last && last.uid === uid && now - last.t < 450 && !evt.shiftKey) {
+          this.lastDown = null;
+          this.drag = null;
+          this.doubleClick(uid);
+          return;
+        }
         if (evt.shiftKey || evt.ctrlKey) {
           this.selection = this.selection.includes(uid) ? this.selection.filter(u => u !== uid) : [...this.selection, uid];
         } else if (!this.selection.includes(uid)) this.selection = [uid];
@@ -920,13 +937,6 @@ export class Studio {
         if (hit && hit.dataset.uid !== d.from) this.link(d.from, [hit.dataset.uid]);
         else this.render();
       }
-    });
-    el.addEventListener("dblclick", evt => {
-      const nodeEl = evt.target.closest?.("[data-uid]");
-      if (!nodeEl) return;
-      const n = this.graph.nodes[nodeEl.dataset.uid];
-      if (n && n.subtree && this.doc.trees[n.id]) { this.current = n.id; this.selection = []; this.render(); return; }
-      this.toggleLeaf(nodeEl.dataset.uid);
     });
     el.addEventListener("wheel", evt => {
       evt.preventDefault();
