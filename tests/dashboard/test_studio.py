@@ -13,7 +13,7 @@ from robot_agent import trees
 from robot_agent.bt.simulate import Script, Simulator
 from robot_agent.bt.studio.model import document_to_json
 from robot_agent.bt.xml_io import load
-from tests.conftest import REPO, btfleet_cmd
+from tests.conftest import REPO, btfleet_cmd, wait_for
 from tests.dashboard.conftest import screenshot
 
 pytestmark = pytest.mark.e2e
@@ -148,7 +148,7 @@ def test_debug_mode_double_click(page, dashboard):
 
     # while it ticks the canvas is redrawn every 50 ms: double-click where the nodes are, as a person would
     def dblclick(name: str) -> None:
-        box = node(page, name).bounding_box()
+        box = wait_for(lambda: node(page, name).bounding_box(), what=f"{name} on the canvas")
         page.mouse.dblclick(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
         page.wait_for_timeout(120)
 

@@ -104,8 +104,10 @@ export class RobotView {
     if (!this.layout) return;
     const { root, byId, boxes } = this.layout;
     const [w, h] = extent(boxes);
-    el.setAttribute("width", w);
-    el.setAttribute("height", h + 24);
+    // scaled to the pane's width (never enlarged), so the whole tree is in view
+    el.setAttribute("viewBox", `0 0 ${w} ${h + 24}`);
+    el.setAttribute("width", "100%");
+    el.style.maxWidth = `${w}px`;
     const live = (this.store.bt || {})[this.robot];
     const statuses = live ? live.statuses : {};
     const st = n => (n.root ? undefined : statuses[String(n.id)]);
