@@ -48,6 +48,8 @@ from .transfer import Transfer
 log = logging.getLogger("btfleet.robot")
 
 #: Who claims to speak must be who the message says it is from.
+#: Every this many ticks the BtStatus is a keyframe (``full``): all reached nodes, not only the changes.
+BT_KEYFRAME_TICKS = 50
 _SPEAKER_FIELD = {"bid": "robot", "ack": "robot", "transfer_ack": "robot", "announce": "auctioneer",
                   "award": "auctioneer", "transfer": "from_robot", "dock": "station", "info": "station"}  # fmt: skip
 
@@ -454,8 +456,10 @@ class RobotAgent:
 
     # Publishing --------------------------------------------------------------------------------------
     def _publish_status(self, tree, changes) -> None:
-        if changes:
-            self.node.publish(keys.BT_STATUS, bt_status_message(self.id, tree, changes))
+        # a keyframe now and then, so a monitor that joins mid-run (the dashboard) sees the whole tree
+        full = tree.tick_count % BT_KEYFRAME_TICKS == 0
+        if changes or full:
+            self.node.publish(keys.BT_STATUS, bt_status_message(self.id, tree, changes, full=full))
 
     def _publish_info(self, force: bool = False) -> None:
         a = self.assignment

@@ -491,14 +491,13 @@ class FleetState:
         self.touch("tasks")
 
     def _on_bt_status(self, msg: BtStatus, env: Envelope) -> None:
-        """Apply a tick's changes; a keyframe (``full``) replaces everything, a gap in ticks marks the
-        statuses partial until the next keyframe (changes alone cannot say what was missed)."""
+        """Apply a tick's changes. A robot sends a tick only when something changed, so gaps in ticks are
+        normal; what came before the first message heard is not known until a keyframe (``full``, or
+        tick 1, whose changes are the whole tree), so until then the statuses are marked partial."""
         entry = self.bt.setdefault(msg.robot, {"tick": 0, "t": 0.0, "root": 0, "statuses": {}, "partial": True})
-        if msg.full or msg.tick < entry["tick"]:
+        if msg.full or msg.tick <= 1 or msg.tick < entry["tick"]:
             entry["statuses"] = {}  # a keyframe, or the robot restarted: earlier statuses mean nothing now
-            entry["partial"] = not msg.full
-        elif msg.tick != entry["tick"] + 1:
-            entry["partial"] = True
+            entry["partial"] = not (msg.full or msg.tick <= 1)
         statuses = entry["statuses"]
         for node_id, status in msg.changes:
             if status == 0:

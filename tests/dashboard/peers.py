@@ -52,7 +52,7 @@ class TreeRobot:
 
     def _publish(self, tree, changes) -> None:
         # a keyframe every 5 ticks, so a dashboard that joins later sees the whole tree
-        full = tree.tick_count % 5 == 1
+        full = tree.tick_count % 5 == 0
         self.node.publish(keys.BT_STATUS, bt_status_message(self.id, tree, changes, full=full))
 
     def _loop(self) -> None:

@@ -115,12 +115,14 @@ def test_bt_statuses_accumulate_changes_and_keyframes_reset_them():
     s.apply(env(BtStatus(robot="r1", tick=1, t=0.1, root=R, changes=[(0, R), (1, S), (2, R)]), "robot", "r1"))
     s.apply(env(BtStatus(robot="r1", tick=2, t=0.2, root=R, changes=[(1, F), (2, IDLE), (3, R)]), "robot", "r1"))
     bt = s.full()["bt"]["r1"]
-    assert bt["statuses"] == {"0": 1, "1": 3, "3": 1} and bt["tick"] == 2 and bt["partial"] is True
-    s.apply(env(BtStatus(robot="r1", tick=3, t=0.3, root=S, changes=[(0, S), (4, S)], full=True), "robot", "r1"))
-    bt = s.full()["bt"]["r1"]
+    assert bt["statuses"] == {"0": 1, "1": 3, "3": 1} and bt["tick"] == 2 and bt["partial"] is False
+    # a dashboard that joins mid-run knows only the changes until the robot's next keyframe
+    late = FleetState("f")
+    late.apply(env(BtStatus(robot="r1", tick=7, t=0.7, root=R, changes=[(3, S)]), "robot", "r1"))
+    assert late.full()["bt"]["r1"]["partial"] is True
+    late.apply(env(BtStatus(robot="r1", tick=50, t=5, root=S, changes=[(0, S), (4, S)], full=True), "robot", "r1"))
+    bt = late.full()["bt"]["r1"]
     assert bt["statuses"] == {"0": 2, "4": 2} and bt["partial"] is False
-    s.apply(env(BtStatus(robot="r1", tick=5, t=0.5, root=S, changes=[(5, S)]), "robot", "r1"))
-    assert s.full()["bt"]["r1"]["partial"] is True  # tick 4 was missed
 
 
 def test_help_calls_and_alerts_with_positions_and_resolution():

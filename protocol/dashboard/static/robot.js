@@ -127,7 +127,7 @@ export class RobotView {
     const running = Object.values(statuses).filter(s => s === RUNNING).length;
     document.getElementById("robot-summary").textContent = live
       ? `tick ${live.tick} at t = ${live.t.toFixed(1)} s · root ${["idle", "running", "success", "failure"][live.root]} · ${running} running` +
-        (live.partial ? " · partial: ticks were missed, waiting for the robot's next keyframe" : "")
+        (live.partial ? " · partial: joined mid-run, waiting for the robot's next keyframe" : "")
       : "no BT_STATUS heard from this robot yet";
     el.dataset.robot = this.robot;
     el.dataset.tick = live ? String(live.tick) : "";
