@@ -1,0 +1,73 @@
+"""How much fleet traffic the dashboard's state absorbs, and what one pushed frame costs.
+
+Folds RobotState messages of N robots (as the world sends them, decoded) into a FleetState and times
+``apply``; then times building the JSON of the sections a browser frame carries (world, robots, bt)
+for N robots with a 16-node tree each. Prints a table, then one JSON line.
+Run: /work/main/.venv/bin/python bench/dashboard.py
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from protocol import keys
+from protocol.codec import decode, encode
+from protocol.dashboard.state import FleetState
+from protocol.keys import Keys
+from protocol.messages import BtStatus, NodeStatus, Pose, RobotState
+from protocol.transport import Envelope
+
+
+def envelopes(n_robots: int, steps: int) -> list[Envelope]:
+    k = Keys("bench")
+    out = []
+    for step in range(steps):
+        for r in range(n_robots):
+            rid = f"r{r}"
+            msg = RobotState(
+                robot=rid, pose=Pose(x=r * 0.5, y=step * 0.01, theta=0.1), battery_pct=80, stamp=step * 0.05
+            )
+            key = k.key(keys.ROBOT_STATE, "main", rid, "world")
+            out.append(Envelope(key, k.parse(key), decode(encode(msg), RobotState, key)))
+    return out
+
+
+def main() -> None:
+    rows = []
+    for n in (5, 20, 50):
+        items = envelopes(n, 200)
+        state = FleetState("bench")
+        t0 = time.perf_counter()
+        for item in items:
+            state.apply(item)
+        apply_us = (time.perf_counter() - t0) / len(items) * 1e6
+        k = Keys("bench")
+        for r in range(n):
+            key = k.key(keys.BT_STATUS, f"r{r}")
+            changes = [(i, NodeStatus.SUCCESS) for i in range(16)]
+            state.apply(Envelope(key, k.parse(key), BtStatus(robot=f"r{r}", tick=1, t=0, root=2, changes=changes)))
+        reps = 200
+        t0 = time.perf_counter()
+        size = 0
+        for _ in range(reps):
+            state.touch("world", "robots", "bt")
+            size = sum(len(state.section_json(s)) for s in ("world", "robots", "bt"))
+        frame_ms = (time.perf_counter() - t0) / reps * 1e3
+        rows.append({"robots": n, "apply_us_per_msg": round(apply_us, 2), "frame_ms": round(frame_ms, 3),
+                     "frame_kb": round(size / 1024, 1)})  # fmt: skip
+    print(f"{'robots':>7} {'apply us/msg':>13} {'frame ms':>9} {'frame KiB':>10}")
+    for r in rows:
+        print(f"{r['robots']:>7} {r['apply_us_per_msg']:>13} {r['frame_ms']:>9} {r['frame_kb']:>10}")
+    last = rows[-1]
+    # messages per second one core can fold, and frames per second it can build, at 50 robots
+    print(json.dumps({"robots": last["robots"], "msgs_per_s": round(1e6 / last["apply_us_per_msg"]),
+                      "frame_ms": last["frame_ms"], "frame_kb": last["frame_kb"]}))  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
