@@ -12,6 +12,7 @@ import typer
 
 from protocol import options
 from protocol.cli import app as protocol_app
+from protocol.dashboard import cli as dashboard_cli
 from protocol.launch import cli as launch_cli
 from protocol.launch import run_cli
 from robot_agent import cli as robot_cli
@@ -36,6 +37,15 @@ app.command("station")(station_cli.station)
 app.add_typer(station_cli.tasks_app, name="tasks")
 app.add_typer(station_cli.help_app, name="help")
 app.command("robot")(robot_cli.robot)
+
+
+def _studio_api():
+    from robot_agent.bt.studio.app import make_app
+
+    return make_app()
+
+
+app.command("dashboard")(dashboard_cli.command(mounts={"/studio/api": _studio_api}))
 
 
 @app.command("router")
