@@ -12,8 +12,11 @@ import typer
 
 from protocol import options
 from protocol.cli import app as protocol_app
+from protocol.dashboard import cli as dashboard_cli
 from protocol.launch import chaos_cli
 from protocol.launch import cli as launch_cli
+from protocol.launch import run_cli
+from robot_agent import cli as robot_cli
 from robot_agent.bt.cli import app as bt_app
 from robot_agent.cid.cli import app as cid_app
 from station import cli as station_cli
@@ -29,11 +32,22 @@ app.add_typer(protocol_app, name="protocol")
 app.add_typer(bt_app, name="bt")
 app.command("world")(world_cli.world)
 launch_cli.register(app)  # up, ps, logs, down
+app.command("run")(run_cli.run)
 app.add_typer(cid_app, name="cid")
 app.command("station")(station_cli.station)
 app.add_typer(station_cli.tasks_app, name="tasks")
 app.add_typer(station_cli.help_app, name="help")
 app.command("chaos")(chaos_cli.chaos)
+app.command("robot")(robot_cli.robot)
+
+
+def _studio_api():
+    from robot_agent.bt.studio.app import make_app
+
+    return make_app()
+
+
+app.command("dashboard")(dashboard_cli.command(mounts={"/studio/api": _studio_api}))
 
 
 @app.command("router")
