@@ -496,10 +496,12 @@ class RobotAgent:
 
     def _publish_info(self, force: bool = False) -> None:
         a = self.assignment
-        state = (a.task_id if a else None, self.cid.store.count(), self.cid.trained_at)
+        state = (a.task_id if a else None, self.cid.store.count(), self.cid.trained_at, self.rejected)
         if not force and state == self._info_last and self.now - self._info_at < self.cfg.info_period_s:
             return
         self._info_last, self._info_at = state, self.now
+        refused = sorted({**self.node.inbox.rejected, **self.handler_errors}.items())[:256]
         info = RobotInfo(robot=self.id, capabilities=list(self.cfg.capabilities), max_v=self.cfg.max_v,
-                         committed_task=state[0], cid_rows=state[1], cid_trained_at=state[2], t=self.now)  # fmt: skip
+                         committed_task=state[0], cid_rows=state[1], cid_trained_at=state[2], t=self.now,
+                         rejected=dict(refused))  # fmt: skip
         self.node.publish(keys.ROBOT_INFO, info)

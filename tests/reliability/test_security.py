@@ -2,7 +2,8 @@
 
 Each real process's sockets are read from /proc: clients (the default mode) listen nowhere; a process
 in peer or router mode without ``--listen`` listens on 127.0.0.1 only (Zenoh's own default would be
-every interface); ``btfleet router`` without ``--listen`` is on tcp/127.0.0.1:7447. The TLS and
+every interface); ``btfleet router`` without ``--listen`` is on tcp/127.0.0.1:7447; ``btfleet dashboard``
+serves 127.0.0.1 and refuses another host without ``--allow-remote`` and a token. The TLS and
 access-control checks of ``deploy/zenoh-router.json5`` live in tests/launch/test_router_config.py.
 """
 
@@ -50,6 +51,32 @@ def test_processes_listen_on_loopback_only(procs, router_endpoint, fleet, tmp_pa
         pid = started[name].pid
         wait_for(lambda pid=pid: listening(pid), timeout=5, what=f"{name} to listen")
         assert not not_loopback(pid), f"{name} listens beyond loopback: {listening(pid)}"
+
+
+@pytest.mark.e2e
+def test_robot_and_dashboard_listen_on_loopback_only(procs, router_endpoint, fleet):
+    common = ["--fleet", fleet, "--connect", router_endpoint]
+    world = procs(_world(fleet, router_endpoint), "world")
+    world.wait_line("world ready")
+    robot = procs(btfleet_cmd("robot", "--id", "r1", *common), "robot")
+    dashboard = procs(btfleet_cmd("dashboard", *common, "--port", "0"), "dashboard")
+    line = dashboard.wait_line("dashboard ready", timeout=60)
+    assert "http://127.0.0.1:" in line
+    pid = dashboard.pid
+    wait_for(lambda: listening(pid), timeout=10, what="the dashboard to listen")
+    assert not not_loopback(pid), f"the dashboard listens beyond loopback: {listening(pid)}"
+    wait_for(lambda: "registered" in robot.stderr() or not robot.alive(), timeout=60, what="the robot to register")
+    assert robot.alive(), robot.stderr()[-2000:]
+    assert listening(robot.pid) == [], "a robot (a client) should not listen at all"
+
+
+def test_dashboard_refuses_a_remote_bind_without_a_token():
+    from typer.testing import CliRunner
+
+    from cli import app
+
+    result = CliRunner().invoke(app, ["dashboard", "--host", "0.0.0.0", "--connect", "tcp/127.0.0.1:1"])
+    assert result.exit_code == 2 and "--allow-remote" in result.output, result.output
 
 
 @pytest.mark.e2e
