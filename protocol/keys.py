@@ -100,8 +100,8 @@ DOCK = Topic("dock", DockReservation, ("station",), subject="robot")
 SUBMIT = Topic("submit", TaskSubmission, ("station",), reply=SubmitReply)
 TASKS = Topic("tasks", TaskQuery, ("station",), reply=TaskList)
 HELP_LIST = Topic("help", HelpQuery, ("station",), reply=HelpList)
-# Lockstep: every participant reports the end of its step
-STEP_DONE = Topic("step_done", StepDone, ("robot", "station"))
+# Lockstep: every participant reports the end of its step (clients: a run's observer holds the clock too)
+STEP_DONE = Topic("step_done", StepDone, ("robot", "station", "client"))
 
 TOPICS: tuple[Topic, ...] = tuple(v for v in dict(globals()).values() if isinstance(v, Topic))
 #: (role, topic name) -> Topic, for decoding a key back to its message type.

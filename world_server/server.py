@@ -95,6 +95,7 @@ class WorldServer:
         robot_topics = f"{k.namespace}/robot/*/*"
         self._declared.append(node.session.declare_subscriber(robot_topics, commands_and_done))
         node.subscribe(k.any_speaker(keys.STEP_DONE, role="station"))
+        node.subscribe(k.any_speaker(keys.STEP_DONE, role="client"))
         node.watch_liveliness("robot")
         node.watch_liveliness("station")
         node.declare_alive()

@@ -16,6 +16,7 @@ from typing import Any
 
 from protocol import keys
 from protocol.keys import WORLD_ID
+from protocol.lockstep import stamp_of
 from protocol.messages import (
     AuctionAnnouncement,
     Award,
@@ -70,6 +71,7 @@ class Observer:
         self.tasks: dict[str, TaskView] = {}
         self.clock: Clock | None = None
         self.messages: collections.Counter[str] = collections.Counter()
+        self.message_stamps: dict[str, list[float]] = {}
         self.registered: set[str] = set()
         self.alive: dict[tuple[str, str], bool] = {}
         self.metrics: WorldMetrics | None = None
@@ -112,6 +114,17 @@ class Observer:
     def finished(self, expected: int) -> bool:
         return len(self.tasks) >= expected and all(v.state in FINAL for v in self.tasks.values())
 
+    def finished_by(self, expected: int, t: float) -> bool:
+        """Every task final, by messages stamped at or before ``t`` (lockstep: a deterministic point)."""
+        return self.finished(expected) and all(v.t <= t + 1e-9 for v in self.tasks.values())
+
+    def message_count(self, until: float | None = None) -> dict[str, int]:
+        """Coordination messages by topic, only those stamped at or before ``until`` when given."""
+        return {
+            topic: sum(1 for t in stamps if until is None or t <= until + 1e-9)
+            for topic, stamps in sorted(self.message_stamps.items())
+        }
+
     # Input --------------------------------------------------------------------------------------
     def pump(self, timeout: float = 0.0) -> int:
         """Take everything received so far (waiting up to ``timeout`` s for the first); return how many."""
@@ -143,6 +156,7 @@ class Observer:
         topic, msg, speaker = env.parts.topic, env.msg, env.parts.speaker
         if topic in COUNTED:
             self.messages[f"{env.parts.role}.{topic.name}"] += 1
+            self.message_stamps.setdefault(f"{env.parts.role}.{topic.name}", []).append(stamp_of(msg))
         handler = _HANDLERS.get(topic)
         if handler is not None:
             handler(self, msg, env.parts.role, speaker)

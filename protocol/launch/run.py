@@ -32,7 +32,8 @@ import msgspec
 
 from protocol import keys
 from protocol.keys import WORLD_ID
-from protocol.messages import ErrorReply, MapRequest, OccupancyGrid, SubmitReply, TaskState, TaskSubmission
+from protocol.lockstep import LAG_STEPS
+from protocol.messages import ErrorReply, MapRequest, OccupancyGrid, StepDone, SubmitReply, TaskState, TaskSubmission
 from protocol.transport import Node, TransportSettings
 
 from . import generate, results
@@ -165,6 +166,9 @@ class Runner:
         self.sups: dict[str, Supervisor] = {}
         self.node: Node | None = None
         self.obs: Observer | None = None
+        #: Lockstep: the last step reported done, and the stamp cut-off at which the run froze the clock.
+        self._reported_step = -1
+        self._frozen_t: float | None = None
         self.layout: generate.Layout | None = None
         self.task_ids: list[str] = []
         self.rss: dict[str, float] = {}
@@ -472,7 +476,7 @@ class Runner:
                 self._sample_rss()
                 next_rss = now + 1.0
             self.on_update(self.state)
-            if obs.finished(len(self.task_ids)):
+            if self._hold_clock() if sc.clock == "lockstep" else obs.finished(len(self.task_ids)):
                 self.ended = "every task completed or failed"
                 return
             if obs.t >= sc.sim_time_limit_s:
@@ -490,6 +494,23 @@ class Runner:
             ):
                 self.ended = "every robot is gone"
                 return
+
+    def _hold_clock(self) -> bool:
+        """Lockstep: report each step done until every task is final by messages stamped two steps back.
+
+        The runner is a lockstep participant, so when it stops reporting the world stops at a step that
+        depends only on the simulation (protocol.lockstep), and the end-of-run figures are reproducible.
+        """
+        c = self.obs.clock
+        if c is None or c.step <= self._reported_step:
+            return self._frozen_t is not None
+        cutoff = c.t - LAG_STEPS * c.dt
+        if self.obs.finished_by(len(self.task_ids), cutoff):
+            self._frozen_t = cutoff
+            return True
+        self.node.publish(keys.STEP_DONE, StepDone(participant="runner", role="client", step=c.step))
+        self._reported_step = c.step
+        return False
 
     def _sample_rss(self) -> None:
         """Each robot's peak RSS so far (VmHWM only grows; sampled so a robot that dies still counts), and
@@ -599,6 +620,7 @@ class Runner:
         wall = self.state.wall_s
         run_wall = (self.run_end or time.monotonic()) - self.run_wall0 if self.run_wall0 else 0.0
         makespan = max((v.completed_t or 0.0 for v in completed), default=0.0)
+        by_topic = obs.message_count(self._frozen_t)
         robots = {
             r.id: {
                 "tasks_completed": sum(1 for v in completed if v.robot == r.id),
@@ -639,7 +661,7 @@ class Runner:
             "distance_m": {"total": round(sum(per_robot_m.values()), 3), "per_robot": per_robot_m},
             "predictions": predictions,
             "collisions": collisions,
-            "messages": {"total": sum(obs.messages.values()), "by_topic": dict(sorted(obs.messages.items()))},
+            "messages": {"total": sum(by_topic.values()), "by_topic": by_topic},
             "robots": robots,
             "stations": [s.id for s in lay.stations],
             "crashes": [{"name": c.name, "reason": c.reason, "log_tail": c.tail} for c in self.state.crashes],
