@@ -43,7 +43,7 @@ from .scenario import Scenario, ScenarioError
 from .spec import ProcessSpec, Ready
 from .supervisor import Supervisor
 
-STAGES = ("router", "world", "stations", "robots")
+STAGES = ("router", "world", "stations", "robots", "dashboard")
 LOG_TAIL_LINES = 15
 
 
@@ -145,8 +145,11 @@ class Runner:
         results_dir: Path,
         on_update: Callable[[RunState], None] | None = None,
         on_line: Callable[[str], None] | None = None,
+        dashboard_port: int | None = None,
     ) -> None:
         self.sc = sc
+        #: ``btfleet run --dashboard``: the port of a live dashboard started with the run (0: any free port).
+        self.dashboard_port = dashboard_port
         self.dir = results_dir
         self.state = RunState(sc, results_dir)
         self.on_update = on_update or (lambda state: None)
@@ -207,6 +210,20 @@ class Runner:
         alive = None if role == "router" else f"{role}/{values.get('id', WORLD_ID)}"
         log = str(self.dir / "logs" / f"{name}.log")
         return ProcessSpec(name=name, argv=argv, log=log, group=role, after=after or [], alive=alive, ready=ready)
+
+    def _start_dashboard(self) -> None:
+        """A dashboard on 127.0.0.1 that watches this run (it only listens: it never publishes)."""
+        argv = _expand(
+            ["btfleet", "dashboard", "--fleet", "{fleet}", "--connect", "{endpoint}", "--port", "{port}"],
+            {"fleet": self.fleet, "endpoint": self.endpoint, "port": str(self.dashboard_port)},
+            self.aliases,
+        )
+        log = str(self.dir / "logs" / "dashboard.log")
+        spec = ProcessSpec(name="dashboard", argv=argv, log=log, group="dashboard",
+                           ready=Ready(line="dashboard ready", timeout_s=60.0))  # fmt: skip
+        self._start("dashboard", [spec])
+        url = next((line.split()[2] for line in Path(log).read_text().splitlines() if "dashboard ready" in line), "")
+        self.say(f"dashboard: {url}")
 
     def _start(self, stage: str, specs: list[ProcessSpec], wait: bool = True) -> None:
         sup = Supervisor(specs, env=self.env, on_event=self._proc_event)
@@ -407,6 +424,8 @@ class Runner:
         self.startup["world_s"] = round(time.monotonic() - t0, 3)
         st.phase = "stations"
         self._start("stations", self._station_specs(lay))
+        if self.dashboard_port is not None:
+            self._start_dashboard()
         st.phase = "submitting tasks"
         self._submit(lay)
         if sc.cid_from:

@@ -36,6 +36,8 @@ def run(
         float | None, typer.Option("--sim-time-limit", help="Stop after this many simulated seconds.")
     ] = None,
     progress: Annotated[str, typer.Option("--progress", help="auto (rich on a terminal), plain or rich.")] = "auto",
+    dashboard: Annotated[bool, typer.Option("--dashboard", help="Start the live web dashboard with the run.")] = False,
+    dashboard_port: Annotated[int, typer.Option("--dashboard-port", help="Its port on 127.0.0.1 (0: any).")] = 8080,
 ) -> None:
     """Run a scenario: router, world, stations and robots as OS processes; results in a directory."""
     from . import progress as progress_mod
@@ -71,7 +73,13 @@ def run(
         typer.echo(f"error: --results {out}: the directory is not empty (results are never mixed)", err=True)
         raise typer.Exit(2)
     view = progress_mod.make(progress)
-    runner = Runner(sc, out.resolve(), on_update=view.update, on_line=view.line)
+    runner = Runner(
+        sc,
+        out.resolve(),
+        on_update=view.update,
+        on_line=view.line,
+        dashboard_port=dashboard_port if dashboard else None,
+    )
     try:
         code = runner.run()
     finally:
