@@ -32,7 +32,8 @@ import msgspec
 
 from protocol import keys
 from protocol.keys import WORLD_ID
-from protocol.messages import ErrorReply, MapRequest, OccupancyGrid, SubmitReply, TaskState, TaskSubmission
+from protocol.lockstep import LAG_STEPS
+from protocol.messages import ErrorReply, MapRequest, OccupancyGrid, StepDone, SubmitReply, TaskState, TaskSubmission
 from protocol.transport import Node, TransportSettings
 
 from . import generate, results
@@ -42,7 +43,7 @@ from .scenario import Scenario, ScenarioError
 from .spec import ProcessSpec, Ready
 from .supervisor import Supervisor
 
-STAGES = ("router", "world", "stations", "robots")
+STAGES = ("router", "world", "stations", "robots", "dashboard")
 LOG_TAIL_LINES = 15
 
 
@@ -144,8 +145,11 @@ class Runner:
         results_dir: Path,
         on_update: Callable[[RunState], None] | None = None,
         on_line: Callable[[str], None] | None = None,
+        dashboard_port: int | None = None,
     ) -> None:
         self.sc = sc
+        #: ``btfleet run --dashboard``: the port of a live dashboard started with the run (0: any free port).
+        self.dashboard_port = dashboard_port
         self.dir = results_dir
         self.state = RunState(sc, results_dir)
         self.on_update = on_update or (lambda state: None)
@@ -165,6 +169,9 @@ class Runner:
         self.sups: dict[str, Supervisor] = {}
         self.node: Node | None = None
         self.obs: Observer | None = None
+        #: Lockstep: the last step reported done, and the stamp cut-off at which the run froze the clock.
+        self._reported_step = -1
+        self._frozen_t: float | None = None
         self.layout: generate.Layout | None = None
         self.task_ids: list[str] = []
         self.rss: dict[str, float] = {}
@@ -203,6 +210,20 @@ class Runner:
         alive = None if role == "router" else f"{role}/{values.get('id', WORLD_ID)}"
         log = str(self.dir / "logs" / f"{name}.log")
         return ProcessSpec(name=name, argv=argv, log=log, group=role, after=after or [], alive=alive, ready=ready)
+
+    def _start_dashboard(self) -> None:
+        """A dashboard on 127.0.0.1 that watches this run (it only listens: it never publishes)."""
+        argv = _expand(
+            ["btfleet", "dashboard", "--fleet", "{fleet}", "--connect", "{endpoint}", "--port", "{port}"],
+            {"fleet": self.fleet, "endpoint": self.endpoint, "port": str(self.dashboard_port)},
+            self.aliases,
+        )
+        log = str(self.dir / "logs" / "dashboard.log")
+        spec = ProcessSpec(name="dashboard", argv=argv, log=log, group="dashboard",
+                           ready=Ready(line="dashboard ready", timeout_s=60.0))  # fmt: skip
+        self._start("dashboard", [spec])
+        url = next((line.split()[2] for line in Path(log).read_text().splitlines() if "dashboard ready" in line), "")
+        self.say(f"dashboard: {url}")
 
     def _start(self, stage: str, specs: list[ProcessSpec], wait: bool = True) -> None:
         sup = Supervisor(specs, env=self.env, on_event=self._proc_event)
@@ -403,6 +424,8 @@ class Runner:
         self.startup["world_s"] = round(time.monotonic() - t0, 3)
         st.phase = "stations"
         self._start("stations", self._station_specs(lay))
+        if self.dashboard_port is not None:
+            self._start_dashboard()
         st.phase = "submitting tasks"
         self._submit(lay)
         if sc.cid_from:
@@ -472,7 +495,7 @@ class Runner:
                 self._sample_rss()
                 next_rss = now + 1.0
             self.on_update(self.state)
-            if obs.finished(len(self.task_ids)):
+            if self._hold_clock() if sc.clock == "lockstep" else obs.finished(len(self.task_ids)):
                 self.ended = "every task completed or failed"
                 return
             if obs.t >= sc.sim_time_limit_s:
@@ -490,6 +513,23 @@ class Runner:
             ):
                 self.ended = "every robot is gone"
                 return
+
+    def _hold_clock(self) -> bool:
+        """Lockstep: report each step done until every task is final by messages stamped two steps back.
+
+        The runner is a lockstep participant, so when it stops reporting the world stops at a step that
+        depends only on the simulation (protocol.lockstep), and the end-of-run figures are reproducible.
+        """
+        c = self.obs.clock
+        if c is None or c.step <= self._reported_step:
+            return self._frozen_t is not None
+        cutoff = c.t - LAG_STEPS * c.dt
+        if self.obs.finished_by(len(self.task_ids), cutoff):
+            self._frozen_t = cutoff
+            return True
+        self.node.publish(keys.STEP_DONE, StepDone(participant="runner", role="client", step=c.step))
+        self._reported_step = c.step
+        return False
 
     def _sample_rss(self) -> None:
         """Each robot's peak RSS so far (VmHWM only grows; sampled so a robot that dies still counts), and
@@ -599,6 +639,7 @@ class Runner:
         wall = self.state.wall_s
         run_wall = (self.run_end or time.monotonic()) - self.run_wall0 if self.run_wall0 else 0.0
         makespan = max((v.completed_t or 0.0 for v in completed), default=0.0)
+        by_topic = obs.message_count(self._frozen_t)
         robots = {
             r.id: {
                 "tasks_completed": sum(1 for v in completed if v.robot == r.id),
@@ -639,7 +680,7 @@ class Runner:
             "distance_m": {"total": round(sum(per_robot_m.values()), 3), "per_robot": per_robot_m},
             "predictions": predictions,
             "collisions": collisions,
-            "messages": {"total": sum(obs.messages.values()), "by_topic": dict(sorted(obs.messages.items()))},
+            "messages": {"total": sum(by_topic.values()), "by_topic": by_topic},
             "robots": robots,
             "stations": [s.id for s in lay.stations],
             "crashes": [{"name": c.name, "reason": c.reason, "log_tail": c.tail} for c in self.state.crashes],
