@@ -13,9 +13,8 @@ import typer
 from protocol import options
 from protocol.cli import app as protocol_app
 from protocol.dashboard import cli as dashboard_cli
-from protocol.launch import chaos_cli
+from protocol.launch import chaos_cli, run_cli
 from protocol.launch import cli as launch_cli
-from protocol.launch import run_cli
 from robot_agent import cli as robot_cli
 from robot_agent.bt.cli import app as bt_app
 from robot_agent.cid.cli import app as cid_app

@@ -12,6 +12,7 @@ the way), or asks a queryable with each and collects the answers.
 from __future__ import annotations
 
 import os
+import threading
 import time
 from dataclasses import dataclass
 
@@ -23,6 +24,8 @@ from protocol.messages import ErrorReply
 
 #: The speaker id the fuzzer claims on keys of robots, stations and clients.
 SPEAKER = "fz1"
+#: Queries in flight at once.
+WINDOW = 32
 
 
 @dataclass(frozen=True)
@@ -98,14 +101,41 @@ class Fuzzer:
                 pub.put(p)
             self.sent += len(payloads)
             return []
-        problems = []
+        return self._ask_all(target, payloads, query_timeout, expect_refusal)
+
+    def _ask_all(self, target: Target, payloads: list[bytes], timeout: float, expect_refusal: bool) -> list[str]:
+        """Ask with every payload, ``WINDOW`` queries in flight at once; the problems with the answers."""
+        window = threading.Semaphore(WINDOW)
+        lock = threading.Lock()
+        problems: list[str] = []
+        pending = threading.Event()
+        left = [len(payloads)]
+
+        def ask(payload: bytes) -> None:
+            answers: list = []
+
+            def done() -> None:
+                problem = _refusal_problem(answers, target) if expect_refusal else _answer_problem(answers, target)
+                with lock:
+                    if problem:
+                        problems.append(problem)
+                    left[0] -= 1
+                    if left[0] == 0:
+                        pending.set()
+                window.release()
+
+            window.acquire()
+            self.session.get(
+                target.key, zenoh.handlers.Callback(answers.append, done), payload=payload, timeout=timeout
+            )
+
+        if not payloads:
+            return []
         for p in payloads:
-            answers = list(self.session.get(target.key, payload=p, timeout=query_timeout))
+            ask(p)
             self.sent += 1
-            problem = _refusal_problem(answers, target) if expect_refusal else _answer_problem(answers, target)
-            if problem:
-                problems.append(problem)
-        return problems
+        pending.wait(timeout + 30)
+        return problems if left[0] == 0 else [*problems, f"{target.name}: {left[0]} queries never finished"]
 
     def close(self) -> None:
         for pub in self._publishers.values():
@@ -141,6 +171,16 @@ def rss_kb(pid: int) -> int:
             if line.startswith("VmRSS:"):
                 return int(line.split()[1])
     raise RuntimeError(f"no VmRSS for {pid}")
+
+
+def extra(n: int) -> int:
+    """How many impostors or valid random messages go with ``n`` bad payloads per key (hypothesis draws
+    each one, so the long run caps them)."""
+    return min(n // 4, 500)
+
+
+def long_run() -> bool:
+    return per_key(0) > 0
 
 
 def per_key(default: int, long_run: int = 10_000) -> int:

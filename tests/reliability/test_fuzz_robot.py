@@ -18,7 +18,7 @@ from protocol.keys import Keys
 from protocol.messages import AuctionAnnouncement, Bid, BtTree, BtTreeRequest, Point, RobotInfo, TaskHeader
 from robot_agent.agent import _SPEAKER_FIELD
 from tests.conftest import btfleet_cmd, wait_for
-from tests.reliability.fuzzer import SPEAKER, Fuzzer, discover, per_key, rss_kb
+from tests.reliability.fuzzer import SPEAKER, Fuzzer, discover, extra, per_key, rss_kb
 from tests.reliability.payloads import bad_payloads, impostors, valid_messages
 from tests.world.conftest import ARENA
 
@@ -58,6 +58,7 @@ class RobotWatch:
 
 
 @pytest.mark.e2e
+@pytest.mark.timeout(3600 if N > 1000 else 300)
 def test_robot_refuses_every_bad_input_and_keeps_working(procs, router_endpoint, fleet, raw_session, make_node):
     common = ["--fleet", fleet, "--connect", router_endpoint]
     world = procs(btfleet_cmd("world", *common, "--map", str(ARENA), "--speed", "2"), "world")
@@ -83,7 +84,7 @@ def test_robot_refuses_every_bad_input_and_keeps_working(procs, router_endpoint,
         bad = [p for _, p in bad_payloads(t.topic.type, N, seed=200 + i)]
         field = _SPEAKER_FIELD.get(t.topic.name) if t.role != "world" and t.name in EXPECTED else None
         if field in t.topic.type.__struct_fields__:  # valid messages that claim another sender
-            bad += [p for _, p in impostors(t.topic.type, field, SPEAKER, N // 4, seed=i)]
+            bad += [p for _, p in impostors(t.topic.type, field, SPEAKER, extra(N), seed=i)]
         corpus[t] = bad
     expected, rss = base, []
     for half in (0, 1):
@@ -119,7 +120,7 @@ def test_robot_refuses_every_bad_input_and_keeps_working(procs, router_endpoint,
     # Valid messages with random contents must not break a handler (the robot counts such errors too).
     for i, t in enumerate(targets):
         if t.topic not in (keys.CLOCK, keys.ROBOT_STATE):  # those only move its time or its pose
-            fuzz.send(t, [encode(m) for m in valid_messages(t.topic.type, N // 4, seed=i)], expect_refusal=False)
+            fuzz.send(t, [encode(m) for m in valid_messages(t.topic.type, extra(N), seed=i)], expect_refusal=False)
     wait_for(lambda: watch.poll() or robot.alive(), timeout=5, what="the robot to settle")
     assert robot.alive(), robot.stderr()[-3000:]
     errors = [line for line in robot.stderr().splitlines() if "dropped a message on" in line]

@@ -17,7 +17,7 @@ from protocol.keys import Keys
 from protocol.messages import Clock, DockAction, DockRequest, Point, StationInfo, TaskList, TaskQuery, TaskSubmission
 from station.server import SENDER_FIELD
 from tests.conftest import btfleet_cmd, wait_for
-from tests.reliability.fuzzer import SPEAKER, Fuzzer, discover, per_key, rss_kb
+from tests.reliability.fuzzer import SPEAKER, Fuzzer, discover, extra, per_key, rss_kb
 from tests.reliability.payloads import bad_payloads, impostors, valid_messages
 
 N = per_key(300)
@@ -63,6 +63,7 @@ class StationWatch:
 
 
 @pytest.mark.e2e
+@pytest.mark.timeout(3600 if N > 1000 else 300)
 def test_station_refuses_every_bad_input_and_keeps_serving(
     procs, router_endpoint, fleet, raw_session, make_node, tmp_path
 ):
@@ -84,7 +85,7 @@ def test_station_refuses_every_bad_input_and_keeps_serving(
         bad = [p for _, p in bad_payloads(t.topic.type, N, seed=100 + i)]
         field = SENDER_FIELD.get((t.role, t.topic.name))
         if field:  # valid messages that claim another sender than the key's speaker
-            bad += [p for _, p in impostors(t.topic.type, field, SPEAKER, N // 4, seed=i)]
+            bad += [p for _, p in impostors(t.topic.type, field, SPEAKER, extra(N), seed=i)]
         if t.topic is keys.DOCK_REQUEST:  # a request for another station
             bad += [p for _, p in _other_station_docks(N // 10)]
         corpus[t] = bad
@@ -106,7 +107,7 @@ def test_station_refuses_every_bad_input_and_keeps_serving(
     # Valid messages with random contents (absurd but in-range values) must not break a handler either.
     for i, t in enumerate(targets):
         if t.topic is not keys.CLOCK:  # a random clock would only move the station's time
-            fuzz.send(t, [encode(m) for m in valid_messages(t.topic.type, N // 4, seed=i)], expect_refusal=False)
+            fuzz.send(t, [encode(m) for m in valid_messages(t.topic.type, extra(N), seed=i)], expect_refusal=False)
     watch.tick()
     wait_for(lambda: watch.poll() and watch.info.t == watch.t, timeout=10, what="a StationInfo after valid inputs")
     assert station.alive(), station.stderr()[-3000:]
