@@ -45,6 +45,22 @@ class RobotSpec:
     def inertia(self) -> float:
         return pymunk.moment_for_circle(self.mass, 0.0, self.radius)
 
+    def problem(self) -> str | None:
+        """Why pymunk cannot simulate this body, or None. The schema allows any radius and mass above 0,
+        but a 1e-200 m robot has a moment of inertia of 0.0, and pymunk's step then fails for everyone."""
+        if self.radius < MIN_RADIUS_M:
+            return f"radius {self.radius:g} m is below the world's smallest robot ({MIN_RADIUS_M:g} m)"
+        if self.mass < MIN_MASS_KG:
+            return f"mass {self.mass:g} kg is below the world's lightest robot ({MIN_MASS_KG:g} kg)"
+        if not (math.isfinite(self.inertia) and self.inertia > 0 and math.isfinite(self.max_alpha)):
+            return f"a body of radius {self.radius:g} m and mass {self.mass:g} kg cannot be simulated"
+        return None
+
+
+#: The smallest and lightest robot body the world simulates.
+MIN_RADIUS_M = 0.02
+MIN_MASS_KG = 0.1
+
 
 @dataclass
 class Robot:

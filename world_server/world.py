@@ -170,6 +170,9 @@ class World:
         """Give ``spec`` a body at ``pose`` (or at ``spawn_pose``); raises ValueError if there is no room."""
         if spec.id in self.by_id:
             raise ValueError(f"robot {spec.id!r} already has a body")
+        problem = spec.problem()
+        if problem:
+            raise ValueError(problem)
         if pose is None:
             pose = self.spawn_pose(spec.radius)
             if pose is None:

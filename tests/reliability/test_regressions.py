@@ -37,3 +37,20 @@ def test_a_flood_of_bad_payloads_is_all_counted_but_not_all_logged(caplog):
     lines = [r for r in caplog.records if "dropped a message" in r.getMessage()]
     assert len(lines) == LOG_FIRST + 5  # the first ten, then the 100th, 200th, ... 500th
     assert "500 bid: ProtocolError so far" in lines[-1].getMessage()
+
+
+@pytest.mark.parametrize(("radius", "mass", "text"), [(1e-200, 582.87, "radius"), (0.25, 1e-300, "mass")])
+def test_the_world_refuses_a_body_it_cannot_simulate(radius, mass, text):
+    """Found by the long fuzz run: a registration with radius 1e-200 m gave a body with moment 0.0, and the
+    world's next pymunk step failed with an AssertionError that took the world process down."""
+    from tests.world.conftest import ARENA
+    from world_server.bodies import RobotSpec
+    from world_server.maps import load_map
+    from world_server.world import World
+
+    world = World(load_map(ARENA), seed=0)
+    with pytest.raises(ValueError, match=text):
+        world.add_robot(RobotSpec("tiny", radius=radius, mass=mass))
+    world.add_robot(RobotSpec("r1"))
+    world.step()  # the world still steps
+    assert len(world.robots) == 1
