@@ -23,6 +23,8 @@ from tests.reliability.payloads import bad_payloads, impostors, valid_messages
 from tests.world.conftest import ARENA
 
 N = per_key(300)
+#: The inputs go in this many parts; VmRSS after the first half of them must hardly grow by the end.
+PARTS = 2 if N <= 1000 else 4
 RSS_SLACK_KB = 10_000 if N <= 1000 else 16_000
 EXPECTED = {
     "world/clock", "world/state", "station/announce", "robot/announce", "station/award", "robot/award",
@@ -87,9 +89,9 @@ def test_robot_refuses_every_bad_input_and_keeps_working(procs, router_endpoint,
             bad += [p for _, p in impostors(t.topic.type, field, SPEAKER, extra(N), seed=i)]
         corpus[t] = bad
     expected, rss = base, []
-    for half in (0, 1):
+    for part in range(PARTS):
         for t, bad in corpus.items():
-            batch = bad[half::2]
+            batch = bad[part::PARTS]
             problems = fuzz.send(t, batch)
             assert not problems, problems[:5]
             if t.name in EXPECTED:  # the others only the world reads
@@ -99,7 +101,9 @@ def test_robot_refuses_every_bad_input_and_keeps_working(procs, router_endpoint,
         rss.append(rss_kb(robot.pid))
     reasons = watch.info.rejected
     assert any(k.endswith(": ProtocolError") for k in reasons) and reasons.get("award: speaker mismatch")
-    assert rss[1] - rss[0] < RSS_SLACK_KB, f"robot RSS grew {rss[0]} -> {rss[1]} KiB over the second half"
+    assert rss[-1] - rss[PARTS // 2 - 1] < RSS_SLACK_KB, (
+        f"robot RSS grew {rss} KiB: it kept growing after the first half"
+    )
 
     # Still working: it bids on a real announcement and serves its tree.
     station = make_node("station", "s9")

@@ -21,6 +21,8 @@ from tests.reliability.fuzzer import SPEAKER, Fuzzer, discover, extra, per_key, 
 from tests.reliability.payloads import bad_payloads, impostors, valid_messages
 
 N = per_key(300)
+#: The inputs go in this many parts; VmRSS after the first half of them must hardly grow by the end.
+PARTS = 2 if N <= 1000 else 4
 RSS_SLACK_KB = 8_000 if N <= 1000 else 12_000
 EXPECTED = {
     "robot/bid", "robot/ack", "robot/help", "robot/progress", "robot/info", "robot/dock_request",
@@ -90,9 +92,9 @@ def test_station_refuses_every_bad_input_and_keeps_serving(
             bad += [p for _, p in _other_station_docks(N // 10)]
         corpus[t] = bad
     expected, rss = 0, []
-    for half in (0, 1):
+    for part in range(PARTS):
         for t, bad in corpus.items():
-            batch = bad[half::2]
+            batch = bad[part::PARTS]
             problems = fuzz.send(t, batch)
             assert not problems, problems[:5]
             expected += len(batch)
@@ -102,7 +104,9 @@ def test_station_refuses_every_bad_input_and_keeps_serving(
     reasons = watch.info.rejected
     assert any(k.endswith(": ProtocolError") for k in reasons) and reasons.get("bid: impersonation")
     assert reasons.get("dock_request: wrong station")
-    assert rss[1] - rss[0] < RSS_SLACK_KB, f"station RSS grew {rss[0]} -> {rss[1]} KiB over the second half"
+    assert rss[-1] - rss[PARTS // 2 - 1] < RSS_SLACK_KB, (
+        f"station RSS grew {rss} KiB: it kept growing after the first half"
+    )
 
     # Valid messages with random contents (absurd but in-range values) must not break a handler either.
     for i, t in enumerate(targets):

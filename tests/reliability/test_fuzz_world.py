@@ -25,6 +25,8 @@ from tests.world.client import WorldClient
 from tests.world.conftest import ARENA
 
 N = per_key(300)
+#: The inputs go in this many parts; VmRSS after the first half of them must hardly grow by the end.
+PARTS = 2 if N <= 1000 else 4
 #: The world reads its queryables' requests, velocity commands and every StepDone; the rest of what its
 #: one ``robot/*/*`` subscriber matches it drops unread.
 READ_TOPICS = (keys.CMD_VEL, keys.STEP_DONE)
@@ -90,9 +92,9 @@ def test_world_refuses_every_bad_input_and_keeps_serving(procs, router_endpoint,
             bad += [p for _, p in impostors(VelocityCommand, "robot", SPEAKER, extra(N), seed=i)]
         corpus[t] = bad
     expected, rss = 0, []
-    for half in (0, 1):
+    for part in range(PARTS):
         for t, bad in corpus.items():
-            batch = bad[half::2]
+            batch = bad[part::PARTS]
             problems = fuzz.send(t, batch)
             assert not problems, problems[:5]
             if t.name in read:
@@ -103,7 +105,9 @@ def test_world_refuses_every_bad_input_and_keeps_serving(procs, router_endpoint,
     rejections.poll()
     assert rejections.count == expected or (N > 1000 and rejections.count >= expected * 0.5), rejections.count
     assert any("undecodable message" in d for d in rejections.details)
-    assert rss[1] - rss[0] < RSS_SLACK_KB, f"world RSS grew {rss[0]} -> {rss[1]} KiB over the second half"
+    assert rss[-1] - rss[PARTS // 2 - 1] < RSS_SLACK_KB, (
+        f"world RSS grew {rss} KiB: it kept growing after the first half"
+    )
 
     # Valid messages with random contents (absurd but in-range values) must not break a handler either.
     bad_total, seen = expected, rejections.count
