@@ -12,6 +12,7 @@ import re
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -73,9 +74,12 @@ def spawn():
 
     def start(cmd: list[str], **kwargs) -> subprocess.Popen:
         env = {**os.environ, "PYTHONUNBUFFERED": "1", **kwargs.pop("env", {})}
-        proc = subprocess.Popen(
-            cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs
-        )
+        # stderr goes to a file: a long-running child logging into an unread pipe would block once the
+        # pipe's 64 KiB fill up. ``proc.stderr`` reads that file from its start.
+        log = tempfile.NamedTemporaryFile(prefix="btfleet-test-", suffix=".log", delete=False)  # noqa: SIM115
+        proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=log, text=True, **kwargs)
+        log.close()
+        proc.stderr = open(log.name)  # noqa: SIM115 - closed with the process below
         procs.append(proc)
         return proc
 
@@ -90,6 +94,8 @@ def spawn():
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+        proc.stderr.close()
+        os.unlink(proc.stderr.name)
 
 
 def wait_for(predicate, timeout: float = 5.0, interval: float = 0.01, what: str = "condition"):

@@ -26,7 +26,7 @@ def _ask(node, topic, request, timeout=30.0, ok=lambda a: True):
 
 def test_station_auctions_two_tasks_to_two_robots(start_world, start_robot, spawn, router_endpoint, fleet,
                                                     tmp_path, make_node):  # fmt: skip
-    start_world()
+    start_world("--expect", "3")  # step 0 waits for the station and both robots
     station = spawn(btfleet_cmd("station", "--fleet", fleet, "--connect", router_endpoint, "--id", "s1", "--pose",
                                 "1,4,0", "--docks", "2", "--db", str(tmp_path / "s1.db")))  # fmt: skip
     read_line_with(station, "station s1 ready", timeout=30)

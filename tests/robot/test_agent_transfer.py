@@ -10,7 +10,8 @@ pytestmark = pytest.mark.e2e
 
 
 def test_low_battery_robot_transfers_its_task_with_the_payload(start_world, start_robot, station):
-    start_world()
+    # Hold step 0 until both robots and the station joined: r1 must not charge while r2 starts.
+    start_world("--expect", "3")
     s = station()
     # r1's battery is small and low: its CID (trained on 5 %/min) thinks the task fits, the battery drains
     # about four times faster, so CanContinue fails on the way. r2 waits at the far station, able to take
