@@ -19,6 +19,7 @@ import numpy as np
 from protocol.messages import Pose, RangeScan
 
 from .motion import MotionLimits, PathFollower
+from .tracks import Tracker
 
 log = logging.getLogger("btfleet.robot.driver")
 
@@ -50,6 +51,8 @@ class Driver:
         self.failures = 0
         self.replans = 0
         self._near_static: np.ndarray | None = None
+        #: Moving things seen in the scan; kept across replans so their velocities stay known.
+        self.tracker = Tracker(small_m=limits.small_blob_m)
         #: Simulated time of the next plan attempt after a failed one.
         self._retry_at = -math.inf
 
@@ -114,7 +117,7 @@ class Driver:
             return False
         self.failures = 0
         limits = dataclasses.replace(self.limits, goal_tolerance=self.tolerance)
-        self.follower = PathFollower(list(plan.waypoints), limits)
+        self.follower = PathFollower(list(plan.waypoints), limits, tracker=self.tracker)
         return True
 
     def _block_near(self, pose: Pose, scan: RangeScan) -> None:

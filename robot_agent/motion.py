@@ -1,10 +1,14 @@
 """Path following and reactive avoidance: waypoints in, (v, w) velocity commands out.
 
-Pure pursuit steers towards a carrot on the path; a DWA-style sampler then picks
-the admissible (v, w) closest to that wish that keeps clear of what the range
-scan sees (walls, robots, people). A robot that makes no progress for a while
-backs off and asks for a replan. Everything here is pure computation on the
-robot's pose, scan and simulated time, so it is deterministic.
+Pure pursuit steers towards a carrot on the path. Avoidance then checks that wish against what the
+range scan sees: static points (the map, and anything too large to be a moving thing) must stay
+``radius + clearance`` away from the arc; small unmapped things are tracked (``tracks.py``) and
+predicted with their estimated velocity (velocity obstacles). If the wish is not safe, a sampler
+rolls out candidate (v, w) pairs, forwards and backwards, with the base's latency and acceleration
+limits, and picks the cheapest: far from the wish costs, and so do a short time to collision and
+coming close to a moving thing. A thing approaching a standing robot makes standing costly, so it backs
+or side-steps away. A robot that makes no progress for a while backs off and asks for a replan.
+Everything here is pure computation on the robot's pose, scan and simulated time: deterministic.
 """
 
 from __future__ import annotations
@@ -16,6 +20,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from protocol.messages import Pose, RangeScan
+
+from .tracks import Track, Tracker
 
 
 @dataclass(frozen=True)
@@ -38,10 +44,14 @@ class MotionLimits:
     #: do not avoid robots, so standing still is not safe).
     escape_gap: float = 0.1
     escape_v: float = 0.3
-    #: Small things (people, carts, robots) may move: keep this much more away from them.
+    #: Surface gap wanted from things that may move (people, carts, robots); closer costs.
     dynamic_margin: float = 0.35
-    #: A scan segment shorter than this is a small thing, not a wall.
+    #: A cluster of unmapped scan hits narrower than this is a thing that may move, not a wall.
     small_blob_m: float = 0.9
+    #: How far ahead moving things are predicted (velocity obstacles).
+    dynamic_horizon_s: float = 3.0
+    #: Time from the scan's stamp until a new command acts (the lockstep lag of two steps plus one).
+    latency_s: float = 0.3
 
 
 def wrap(angle: float) -> float:
@@ -82,31 +92,6 @@ def scan_points(scan: RangeScan) -> np.ndarray:
     angles = scan.angle_min + scan.angle_increment * np.arange(ranges.size)
     hit = ranges < scan.range_max * 0.999
     return np.column_stack((ranges[hit] * np.cos(angles[hit]), ranges[hit] * np.sin(angles[hit])))
-
-
-def small_blobs(scan: RangeScan, small_blob_m: float = 0.9, jump_m: float = 0.3) -> np.ndarray:
-    """For each hit ray (in ``scan_points`` order), whether it belongs to a short scan segment.
-
-    Consecutive hit rays whose ranges differ by less than ``jump_m`` form a segment; a segment whose
-    ends are closer than ``small_blob_m`` is something small that may move, not a wall.
-    """
-    ranges = np.asarray(scan.ranges, dtype=float)
-    if ranges.size == 0:
-        return np.zeros(0, dtype=bool)
-    angles = scan.angle_min + scan.angle_increment * np.arange(ranges.size)
-    hit = ranges < scan.range_max * 0.999
-    xs, ys = ranges * np.cos(angles), ranges * np.sin(angles)
-    small = np.zeros(ranges.size, dtype=bool)
-    start = None
-    for i in range(ranges.size + 1):
-        joined = i < ranges.size and hit[i] and start is not None and abs(ranges[i] - ranges[i - 1]) < jump_m
-        if start is not None and not joined:
-            if math.hypot(xs[i - 1] - xs[start], ys[i - 1] - ys[start]) < small_blob_m:
-                small[start:i] = True
-            start = None
-        if i < ranges.size and hit[i] and start is None:
-            start = i
-    return small[hit]
 
 
 def _trajectory(v: float, w: float, horizon: float, steps: int = 6) -> np.ndarray:
@@ -153,45 +138,131 @@ def escape(points: np.ndarray, limits: MotionLimits, extra: np.ndarray | None = 
     return 0.0, 0.0
 
 
+def scan_hits(scan: RangeScan) -> tuple[np.ndarray, np.ndarray]:
+    """Ray indices and robot-frame points (N x 2) of the rays that hit something, in ray order."""
+    ranges = np.asarray(scan.ranges, dtype=float)
+    rays = np.flatnonzero(ranges < scan.range_max * 0.999)
+    angles = scan.angle_min + scan.angle_increment * rays
+    r = ranges[rays]
+    return rays, np.column_stack((r * np.cos(angles), r * np.sin(angles)))
+
+
+def movers_in_robot_frame(tracks: list[Track], pose: Pose, t: float, limits: MotionLimits) -> np.ndarray:
+    """Tracks as rows (x, y, vx, vy, contact distance) in the robot frame at time ``t``."""
+    if not tracks:
+        return np.zeros((0, 5))
+    c, s = math.cos(pose.theta), math.sin(pose.theta)
+    rows = []
+    for tr in tracks:
+        x, y = tr.at(t)
+        dx, dy = x - pose.x, y - pose.y
+        rows.append((c * dx + s * dy, -s * dx + c * dy, c * tr.vx + s * tr.vy, -s * tr.vx + c * tr.vy,
+                     limits.radius + tr.radius))  # fmt: skip
+    return np.asarray(rows)
+
+
+def rollout(current: tuple[float, float], cands: np.ndarray, limits: MotionLimits, horizon: float, step: float = 0.1):
+    """Robot-frame positions (N x K x 2) at times ``step .. horizon`` for each candidate (v, w) in ``cands``.
+
+    The current velocity holds for ``latency_s``, then each command is approached within the base's
+    acceleration limits (``max_acc``; angular ``max_acc / radius``), as the world's drive does.
+    """
+    times = np.arange(1, round(horizon / step) + 1) * step
+    ramp = np.clip(times - limits.latency_s, 0.0, None)[None, :]
+    v0, w0 = current
+    dv = cands[:, 0:1] - v0
+    dw = cands[:, 1:2] - w0
+    v = v0 + np.sign(dv) * np.minimum(np.abs(dv), limits.max_acc * ramp)
+    w = w0 + np.sign(dw) * np.minimum(np.abs(dw), limits.max_acc / limits.radius * ramp)
+    theta = np.cumsum(w * step, axis=1)
+    mid = theta - w * step / 2
+    pos = np.stack((np.cumsum(v * np.cos(mid) * step, axis=1), np.cumsum(v * np.sin(mid) * step, axis=1)), axis=2)
+    return times, pos
+
+
+def static_gaps(pos: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Smallest distance from each candidate's positions (N x K x 2) to any of ``points``."""
+    if points.shape[0] == 0:
+        return np.full(pos.shape[0], math.inf)
+    d = pos[:, :, None, :] - points[None, None, :, :]
+    return np.sqrt((d * d).sum(axis=3).min(axis=(1, 2)))
+
+
+def mover_costs(times: np.ndarray, pos: np.ndarray, movers: np.ndarray, limits: MotionLimits):
+    """Danger (1 - time to collision / horizon, worst mover) and closeness (time-weighted shortfall of the
+    wanted ``dynamic_margin``, summed over movers) of each candidate, against the movers' predicted paths."""
+    n = pos.shape[0]
+    if movers.shape[0] == 0:
+        return np.zeros(n), np.zeros(n)
+    future = movers[None, :, 0:2] + times[:, None, None] * movers[None, :, 2:4]  # K x M x 2
+    d = pos[:, :, None, :] - future[None, :, :, :]
+    gap = np.sqrt((d * d).sum(axis=3)) - movers[None, None, :, 4]  # N x K x M surface gaps
+    hit = gap < 0.05
+    first = np.where(hit.any(axis=1), times[hit.argmax(axis=1)], math.inf)  # N x M time to collision
+    horizon = times[-1]
+    danger = np.clip(1.0 - first / horizon, 0.0, 1.0).max(axis=1)
+    weight = np.exp(-times / 1.5)
+    short = np.clip(limits.dynamic_margin - gap, 0.0, None) / limits.dynamic_margin
+    closeness = (short * weight[None, :, None]).sum(axis=(1, 2)) / weight.sum()
+    return danger, closeness
+
+
 def avoid(
     wish: tuple[float, float],
     current: tuple[float, float],
     points: np.ndarray,
     limits: MotionLimits,
     dt: float,
-    extra: np.ndarray | None = None,
+    movers: np.ndarray | None = None,
 ) -> tuple[float, float]:
-    """The admissible (v, w) nearest the wish whose arc stays ``radius + clearance`` from every point.
+    """The (v, w) to drive: the wish if it is safe, else the cheapest sampled candidate.
 
-    Something very close is escaped from first (``escape``). Candidates are limited by acceleration
-    from the current velocity (the dynamic window); if none is safe the robot turns in place towards
-    open space, or stops.
+    ``points`` (robot frame) are static: a candidate's rolled-out path over ``horizon_s`` must stay
+    ``radius + clearance`` from them (or at least not get closer than the robot is now). ``movers`` are
+    rows (x, y, vx, vy, contact distance) in the robot frame, predicted over ``dynamic_horizon_s``: a
+    short time to collision or coming within ``dynamic_margin`` costs. Something static very close is
+    escaped from first (``escape``).
     """
-    fled = escape(points, limits, extra)
-    if fled is not None:
+    movers = np.zeros((0, 5)) if movers is None else movers
+    fled = escape(points, limits)
+    if fled is not None and movers.shape[0] == 0:
         return fled
     safe = limits.radius + limits.clearance
-    if min_clearance(points, wish[0], wish[1], limits.horizon_s, extra) > safe:
-        return wish
-    dv = limits.max_acc * max(dt, 0.05) * 4
-    vs = np.clip(np.linspace(current[0] - dv, current[0] + dv, 7), 0.0, limits.max_v)
-    ws = np.linspace(-limits.max_w, limits.max_w, 11)
-    best, best_cost = (0.0, 0.0), math.inf
-    for v in np.unique(vs):
-        for w in ws:
-            gap = min_clearance(points, float(v), float(w), limits.horizon_s, extra)
-            if gap <= safe:
-                continue
-            cost = abs(v - wish[0]) / limits.max_v + 0.5 * abs(w - wish[1]) / limits.max_w - 0.2 * min(gap, 2.0)
-            if cost < best_cost:
-                best, best_cost = (float(v), float(w)), cost
-    if best_cost < math.inf:
-        return best
     if points.shape[0]:
-        # Nothing safe to drive: turn towards the side with more room.
-        left = np.sum(points[:, 1] > 0)
-        return 0.0, (-1.0 if left > points.shape[0] / 2 else 1.0) * limits.max_w * 0.5
-    return 0.0, 0.0
+        # Only points the robot can reach within the horizon matter.
+        reach = limits.max_v * (limits.horizon_s + limits.latency_s) + safe + 0.1
+        points = points[np.einsum("ij,ij->i", points, points) < reach * reach]
+    k_static = round(limits.horizon_s / 0.1)
+    wish_arr = np.asarray([wish], dtype=float)
+    times, pos = rollout(current, wish_arr, limits, limits.dynamic_horizon_s)
+    if static_gaps(pos[:, 1:k_static:2], points)[0] > safe:
+        danger, closeness = mover_costs(times, pos, movers, limits)
+        if danger[0] == 0.0 and closeness[0] == 0.0:
+            return wish
+    vs = np.unique(np.concatenate((np.linspace(-0.6, 1.0, 9) * limits.max_v, [wish[0]])))
+    ws = np.unique(np.concatenate((np.linspace(-limits.max_w, limits.max_w, 11), [wish[1]])))
+    cands = np.stack(np.meshgrid(vs, ws, indexing="ij"), axis=2).reshape(-1, 2)
+    times, pos = rollout(current, cands, limits, limits.dynamic_horizon_s)
+    gaps = static_gaps(pos[:, 1:k_static:2], points)
+    now_gap = float(np.sqrt((points * points).sum(axis=1)).min()) if points.shape[0] else math.inf
+    ok = (gaps > safe) | (gaps >= now_gap - 0.02)
+    if not ok.any():
+        if points.shape[0]:
+            # Nothing safe to drive: turn towards the side with more room.
+            left = np.sum(points[:, 1] > 0)
+            return 0.0, (-1.0 if left > points.shape[0] / 2 else 1.0) * limits.max_w * 0.5
+        return 0.0, 0.0
+    danger, closeness = mover_costs(times, pos, movers, limits)
+    cost = (
+        np.abs(cands[:, 0] - wish[0]) / limits.max_v
+        + 0.5 * np.abs(cands[:, 1] - wish[1]) / limits.max_w
+        - 0.2 * np.minimum(gaps, 2.0)
+        + 6.0 * danger
+        + 4.0 * closeness
+    )
+    cost[~ok] = math.inf
+    best = int(cost.argmin())
+    return float(cands[best, 0]), float(cands[best, 1])
 
 
 @dataclass
@@ -214,6 +285,8 @@ class PathFollower:
     _progress_pos: tuple[float, float] | None = None
     _progress_t: float = 0.0
     _backoff_until: float | None = None
+    #: The driver passes its own so tracks live on across replans.
+    tracker: Tracker = field(default_factory=Tracker)
 
     def step(
         self,
@@ -225,7 +298,7 @@ class PathFollower:
         on_map: Callable[[Pose, np.ndarray], np.ndarray] | None = None,
     ) -> FollowResult:
         """One control step. ``on_map(pose, points)`` tells which scan points (robot frame) are the static
-        map; only the other small things get the extra ``dynamic_margin``."""
+        map; the other small clusters are tracked as things that may move."""
         goal = self.path[-1]
         remaining = math.dist((pose.x, pose.y), goal)
         if remaining <= self.limits.goal_tolerance:
@@ -241,12 +314,20 @@ class PathFollower:
             return FollowResult(-0.1, 0.0)
         self.index, cx, cy = carrot(self.path, self.index, pose.x, pose.y, self.limits.lookahead)
         wish = pure_pursuit(pose, (cx, cy), self.limits)
-        points = scan_points(scan)
-        small = small_blobs(scan, self.limits.small_blob_m)
-        if on_map is not None and points.shape[0]:
-            small &= ~on_map(pose, points)
-        v, w = avoid(wish, velocity, points, self.limits, dt, small * self.limits.dynamic_margin)
+        v, w = self.avoidance(pose, velocity, scan, t, dt, wish, on_map)
         return FollowResult(v, w)
+
+    def avoidance(self, pose, velocity, scan, t, dt, wish, on_map=None) -> tuple[float, float]:
+        """Split the scan into static points and tracked movers, then pick the command (``avoid``)."""
+        rays, points = scan_hits(scan)
+        static = on_map(pose, points) if on_map is not None and points.shape[0] else np.zeros(len(rays), bool)
+        loose = np.flatnonzero(~static)
+        found = self.tracker.update(pose, rays[loose], points[loose], len(scan.ranges), t)
+        moving = np.zeros(len(rays), dtype=bool)
+        for cl in found:
+            moving[loose[cl.members]] = True
+        movers = movers_in_robot_frame(self.tracker.tracks, pose, t, self.limits)
+        return avoid(wish, velocity, points[~moving], self.limits, dt, movers)
 
     def _track_progress(self, pose: Pose, t: float) -> None:
         # Progress means moving somewhere, not nearing the goal: a detour may lead away from it.
