@@ -49,7 +49,7 @@ class MotionLimits:
     #: A cluster of unmapped scan hits narrower than this is a thing that may move, not a wall.
     small_blob_m: float = 0.9
     #: How far ahead moving things are predicted (velocity obstacles).
-    dynamic_horizon_s: float = 3.0
+    dynamic_horizon_s: float = 4.0
     #: Time from the scan's stamp until a new command acts (the lockstep lag of two steps plus one).
     latency_s: float = 0.3
 
@@ -162,10 +162,12 @@ def movers_in_robot_frame(tracks: list[Track], pose: Pose, t: float, limits: Mot
 
 
 def rollout(current: tuple[float, float], cands: np.ndarray, limits: MotionLimits, horizon: float, step: float = 0.1):
-    """Robot-frame positions (N x K x 2) at times ``step .. horizon`` for each candidate (v, w) in ``cands``.
+    """Robot-frame positions (N x K x 2) at times ``step .. horizon`` for each candidate in ``cands``.
 
-    The current velocity holds for ``latency_s``, then each command is approached within the base's
-    acceleration limits (``max_acc``; angular ``max_acc / radius``), as the world's drive does.
+    A candidate is (v, w) or (v, w, turn): it stops turning once its heading has changed by ``turn``
+    (turn, then drive straight: a side-step, which no single arc reaches in time). The current velocity
+    holds for ``latency_s``, then each command is approached within the base's acceleration limits
+    (``max_acc``; angular ``max_acc / radius``), as the world's drive does.
     """
     times = np.arange(1, round(horizon / step) + 1) * step
     ramp = np.clip(times - limits.latency_s, 0.0, None)[None, :]
@@ -175,7 +177,9 @@ def rollout(current: tuple[float, float], cands: np.ndarray, limits: MotionLimit
     v = v0 + np.sign(dv) * np.minimum(np.abs(dv), limits.max_acc * ramp)
     w = w0 + np.sign(dw) * np.minimum(np.abs(dw), limits.max_acc / limits.radius * ramp)
     theta = np.cumsum(w * step, axis=1)
-    mid = theta - w * step / 2
+    if cands.shape[1] > 2:
+        theta = np.clip(theta, -cands[:, 2:3], cands[:, 2:3])
+    mid = theta - np.diff(theta, axis=1, prepend=0.0) / 2
     pos = np.stack((np.cumsum(v * np.cos(mid) * step, axis=1), np.cumsum(v * np.sin(mid) * step, axis=1)), axis=2)
     return times, pos
 
@@ -189,8 +193,13 @@ def static_gaps(pos: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 
 def mover_costs(times: np.ndarray, pos: np.ndarray, movers: np.ndarray, limits: MotionLimits):
-    """Danger (1 - time to collision / horizon, worst mover) and closeness (time-weighted shortfall of the
-    wanted ``dynamic_margin``, summed over movers) of each candidate, against the movers' predicted paths."""
+    """Danger and closeness of each candidate against the movers' predicted (constant velocity) paths.
+
+    Danger: for the worst mover, whether the robot would touch it and how deep it would overlap it (a
+    fraction of the contact distance), weighted up the sooner the contact comes (time to collision).
+    Depth, not time alone, counts: a side-step that leaves a graze beats going on to a later full hit.
+    Closeness: the time-weighted shortfall of the wanted ``dynamic_margin``, summed over movers.
+    """
     n = pos.shape[0]
     if movers.shape[0] == 0:
         return np.zeros(n), np.zeros(n)
@@ -199,12 +208,26 @@ def mover_costs(times: np.ndarray, pos: np.ndarray, movers: np.ndarray, limits: 
     gap = np.sqrt((d * d).sum(axis=3)) - movers[None, None, :, 4]  # N x K x M surface gaps
     hit = gap < 0.05
     first = np.where(hit.any(axis=1), times[hit.argmax(axis=1)], math.inf)  # N x M time to collision
-    horizon = times[-1]
-    danger = np.clip(1.0 - first / horizon, 0.0, 1.0).max(axis=1)
+    # Any contact costs; a deeper one more.
+    depth = np.where(np.isfinite(first), 0.5 + np.clip(-gap.min(axis=1) / movers[None, :, 4], 0.0, 1.5), 0.0)
+    urgency = 0.5 + 0.5 * np.clip(1.0 - first / times[-1], 0.0, 1.0)
+    danger = (depth * urgency).max(axis=1)
     weight = np.exp(-times / 1.5)
     short = np.clip(limits.dynamic_margin - gap, 0.0, None) / limits.dynamic_margin
     closeness = (short * weight[None, :, None]).sum(axis=(1, 2)) / weight.sum()
     return danger, closeness
+
+
+def side_steps(limits: MotionLimits) -> np.ndarray:
+    """Turn-then-drive candidates (v, w, turn): a quarter, half or three-quarter turn either way, then
+    forwards or backwards."""
+    rows = [
+        (v * limits.max_v, side * limits.max_w, turn)
+        for v in (1.0, 0.5, -0.6)
+        for side in (-1.0, 1.0)
+        for turn in (math.pi / 4, math.pi / 2, 3 * math.pi / 4)
+    ]
+    return np.asarray(rows)
 
 
 def avoid(
@@ -241,7 +264,8 @@ def avoid(
             return wish
     vs = np.unique(np.concatenate((np.linspace(-0.6, 1.0, 9) * limits.max_v, [wish[0]])))
     ws = np.unique(np.concatenate((np.linspace(-limits.max_w, limits.max_w, 11), [wish[1]])))
-    cands = np.stack(np.meshgrid(vs, ws, indexing="ij"), axis=2).reshape(-1, 2)
+    arcs = np.stack(np.meshgrid(vs, ws, indexing="ij"), axis=2).reshape(-1, 2)
+    cands = np.vstack((np.column_stack((arcs, np.full(len(arcs), math.inf))), side_steps(limits)))
     times, pos = rollout(current, cands, limits, limits.dynamic_horizon_s)
     gaps = static_gaps(pos[:, 1:k_static:2], points)
     now_gap = float(np.sqrt((points * points).sum(axis=1)).min()) if points.shape[0] else math.inf

@@ -1,8 +1,8 @@
 """Tracking things that move (people, carts, robots) from the range scan, in the world frame.
 
 Scan hits that are not on the static map are grouped into clusters along the scan (neighbouring rays,
-points close together); a small cluster is a thing: its centre is its nearest hit pushed one assumed
-radius further along its bearing (the scan sees a circle's near side). Things are associated with the
+points close together); a small cluster is a thing: its centre is the circle of the assumed radius
+through its hits (the scan sees a circle's near side). Things are associated with the
 tracks of the last steps by nearest neighbour (gated) and filtered with an alpha-beta filter, which
 gives each track a velocity. Time is the simulated time given to ``update``, so tracking is
 deterministic. Large clusters (unmapped walls, crowds) are not tracked: they stay plain scan points.
@@ -70,6 +70,24 @@ def clusters(
     return out
 
 
+def fit_circle(points: np.ndarray, start: np.ndarray, radius: float, iterations: int = 3) -> np.ndarray:
+    """The centre of a circle of ``radius`` through ``points``, refined from ``start`` by damped Gauss-Newton.
+
+    Hits lie exactly on the thing's outline, so fitting beats any mean of them: the mean shifts by several
+    centimetres as rays come and go over the outline, and that noise would swamp the velocity.
+    """
+    c = np.asarray(start, dtype=float)
+    if points.shape[0] < 2:
+        return c
+    for _ in range(iterations):
+        d = points - c
+        n = np.maximum(np.linalg.norm(d, axis=1), 1e-9)
+        jac = -d / n[:, None]
+        step = np.linalg.solve(jac.T @ jac + 1e-3 * np.eye(2), -jac.T @ (n - radius))
+        c = c + step
+    return c
+
+
 @dataclass
 class Tracker:
     """Nearest-neighbour tracks of small unmapped things, with velocities from an alpha-beta filter."""
@@ -100,7 +118,7 @@ class Tracker:
             bearing = mean / max(float(np.linalg.norm(mean)), 1e-9)
             width = float(np.linalg.norm(p.max(axis=0) - p.min(axis=0)))
             radius = max(self.assumed_radius, width / 2)
-            cx, cy = bearing * (float(ranges.min()) + radius)
+            cx, cy = fit_circle(p, bearing * (float(ranges.min()) + radius), radius)
             found.append(Cluster(pose.x + c * cx - s * cy, pose.y + s * cx + c * cy, radius, g))
         return found
 
