@@ -57,7 +57,7 @@ class Driver:
         self._retry_at = -math.inf
 
     def on_map(self, pose: Pose, points: np.ndarray) -> np.ndarray:
-        """Which scan points (robot frame) lie on the static map (within two cells of a wall)."""
+        """Which scan points (robot frame) lie on the static map (within two cells of a wall or the edge)."""
         if self._near_static is None:
             blocked = self.planner.map.blocked
             near = blocked.copy()
@@ -65,6 +65,8 @@ class Driver:
                 near |= np.roll(blocked, dr, axis=0)
             for dc in (-2, -1, 1, 2):
                 near |= np.roll(near, dc, axis=1)
+            # The map's edge is a wall too (the world bounds it), though no cell inside is blocked.
+            near[:2, :] = near[-2:, :] = near[:, :2] = near[:, -2:] = True
             self._near_static = near
         m = self.planner.map
         c, s_ = math.cos(pose.theta), math.sin(pose.theta)

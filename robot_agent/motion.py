@@ -161,7 +161,7 @@ def movers_in_robot_frame(tracks: list[Track], pose: Pose, t: float, limits: Mot
     return np.asarray(rows)
 
 
-def rollout(current: tuple[float, float], cands: np.ndarray, limits: MotionLimits, horizon: float, step: float = 0.1):
+def rollout(current: tuple[float, float], cands: np.ndarray, limits: MotionLimits, horizon: float, step: float = 0.2):
     """Robot-frame positions (N x K x 2) at times ``step .. horizon`` for each candidate in ``cands``.
 
     A candidate is (v, w) or (v, w, turn): it stops turning once its heading has changed by ``turn``
@@ -247,6 +247,10 @@ def avoid(
     escaped from first (``escape``).
     """
     movers = np.zeros((0, 5)) if movers is None else movers
+    if movers.shape[0]:
+        # Only movers that could meet the robot within the horizon matter.
+        closing = (limits.max_v + np.hypot(movers[:, 2], movers[:, 3])) * limits.dynamic_horizon_s
+        movers = movers[np.hypot(movers[:, 0], movers[:, 1]) - movers[:, 4] < closing + limits.dynamic_margin]
     fled = escape(points, limits)
     if fled is not None and movers.shape[0] == 0:
         return fled
@@ -255,21 +259,23 @@ def avoid(
         # Only points the robot can reach within the horizon matter.
         reach = limits.max_v * (limits.horizon_s + limits.latency_s) + safe + 0.1
         points = points[np.einsum("ij,ij->i", points, points) < reach * reach]
-    k_static = round(limits.horizon_s / 0.1)
+    k_static = round(limits.horizon_s / 0.2)
     wish_arr = np.asarray([wish], dtype=float)
     times, pos = rollout(current, wish_arr, limits, limits.dynamic_horizon_s)
-    if static_gaps(pos[:, 1:k_static:2], points)[0] > safe:
+    if static_gaps(pos[:, :k_static], points)[0] > safe:
         danger, closeness = mover_costs(times, pos, movers, limits)
         if danger[0] == 0.0 and closeness[0] == 0.0:
             return wish
-    vs = np.unique(np.concatenate((np.linspace(-0.6, 1.0, 9) * limits.max_v, [wish[0]])))
-    ws = np.unique(np.concatenate((np.linspace(-limits.max_w, limits.max_w, 11), [wish[1]])))
+    vs = np.unique(np.concatenate((np.linspace(-0.6, 1.0, 7) * limits.max_v, [wish[0]])))
+    ws = np.unique(np.concatenate((np.linspace(-limits.max_w, limits.max_w, 9), [wish[1]])))
     arcs = np.stack(np.meshgrid(vs, ws, indexing="ij"), axis=2).reshape(-1, 2)
     cands = np.vstack((np.column_stack((arcs, np.full(len(arcs), math.inf))), side_steps(limits)))
     times, pos = rollout(current, cands, limits, limits.dynamic_horizon_s)
-    gaps = static_gaps(pos[:, 1:k_static:2], points)
+    gaps = static_gaps(pos[:, :k_static], points)
     now_gap = float(np.sqrt((points * points).sum(axis=1)).min()) if points.shape[0] else math.inf
-    ok = (gaps > safe) | (gaps >= now_gap - 0.02)
+    # Too close already (or carried closer by the latency, whatever is chosen): the candidates that get
+    # no closer than the best one does are allowed, so the robot can still turn away.
+    ok = (gaps > safe) | (gaps >= min(now_gap, float(gaps.max())) - 0.02)
     if not ok.any():
         if points.shape[0]:
             # Nothing safe to drive: turn towards the side with more room.

@@ -57,15 +57,16 @@ def clusters(
     """
     if points.shape[0] == 0:
         return []
-    gaps = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    step = np.diff(points, axis=0)
+    gaps = np.sqrt((step * step).sum(axis=1))
     breaks = np.flatnonzero((np.diff(rays) > 1) | (gaps > join_m)) + 1
     groups = np.split(np.arange(points.shape[0]), breaks)
     if len(groups) > 1 and rays[0] == 0 and rays[-1] == n_rays - 1 and np.linalg.norm(points[0] - points[-1]) <= join_m:
         groups = [np.concatenate((groups[-1], groups[0])), *groups[1:-1]]
     out = []
     for g in groups:
-        p = points[g]
-        if np.linalg.norm(p.max(axis=0) - p.min(axis=0)) <= small_m:
+        span = points[g].max(axis=0) - points[g].min(axis=0)
+        if math.hypot(span[0], span[1]) <= small_m:
             out.append(g)
     return out
 
@@ -76,16 +77,20 @@ def fit_circle(points: np.ndarray, start: np.ndarray, radius: float, iterations:
     Hits lie exactly on the thing's outline, so fitting beats any mean of them: the mean shifts by several
     centimetres as rays come and go over the outline, and that noise would swamp the velocity.
     """
-    c = np.asarray(start, dtype=float)
+    cx, cy = float(start[0]), float(start[1])
     if points.shape[0] < 2:
-        return c
+        return np.asarray((cx, cy))
+    px, py = points[:, 0], points[:, 1]
     for _ in range(iterations):
-        d = points - c
-        n = np.maximum(np.linalg.norm(d, axis=1), 1e-9)
-        jac = -d / n[:, None]
-        step = np.linalg.solve(jac.T @ jac + 1e-3 * np.eye(2), -jac.T @ (n - radius))
-        c = c + step
-    return c
+        dx, dy = px - cx, py - cy
+        n = np.maximum(np.sqrt(dx * dx + dy * dy), 1e-9)
+        jx, jy, res = -dx / n, -dy / n, n - radius
+        # The 2 x 2 normal equations, damped, solved in closed form (cheaper than a linalg call).
+        a, b, d = float(jx @ jx) + 1e-3, float(jx @ jy), float(jy @ jy) + 1e-3
+        gx, gy = -float(jx @ res), -float(jy @ res)
+        det = a * d - b * b
+        cx, cy = cx + (d * gx - b * gy) / det, cy + (a * gy - b * gx) / det
+    return np.asarray((cx, cy))
 
 
 @dataclass
@@ -113,10 +118,11 @@ class Tracker:
         found = []
         for g in clusters(rays, points, n_rays, join_m=self.join_m, small_m=self.small_m):
             p = points[g]
-            ranges = np.linalg.norm(p, axis=1)
+            ranges = np.sqrt((p * p).sum(axis=1))
             mean = p.mean(axis=0)
-            bearing = mean / max(float(np.linalg.norm(mean)), 1e-9)
-            width = float(np.linalg.norm(p.max(axis=0) - p.min(axis=0)))
+            bearing = mean / max(math.hypot(mean[0], mean[1]), 1e-9)
+            span = p.max(axis=0) - p.min(axis=0)
+            width = math.hypot(span[0], span[1])
             radius = max(self.assumed_radius, width / 2)
             cx, cy = fit_circle(p, bearing * (float(ranges.min()) + radius), radius)
             found.append(Cluster(pose.x + c * cx - s * cy, pose.y + s * cx + c * cy, radius, g))
