@@ -18,6 +18,7 @@ from protocol.launch import run_cli
 from robot_agent import cli as robot_cli
 from robot_agent.bt.cli import app as bt_app
 from robot_agent.cid.cli import app as cid_app
+from robot_agent.experiments import cli as experiment_cli
 from station import cli as station_cli
 from world_server import cli as world_cli
 
@@ -37,6 +38,16 @@ app.command("station")(station_cli.station)
 app.add_typer(station_cli.tasks_app, name="tasks")
 app.add_typer(station_cli.help_app, name="help")
 app.command("robot")(robot_cli.robot)
+
+
+def _paper_map():
+    from world_server.grid import to_occupancy_grid
+    from world_server.maps import load_map
+
+    return to_occupancy_grid(load_map("paper"))
+
+
+app.add_typer(experiment_cli.make_app(_paper_map), name="experiment")
 
 
 def _studio_api():

@@ -1,0 +1,126 @@
+"""report.md: the measured figures side by side with what the seed's chapter 4 reports."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+
+def _f(v, nd=2) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "-"
+    return f"{v:.{nd}f}" if isinstance(v, float) else str(v)
+
+
+def write_report(path: Path, cfg, head, curves, retrained, preds, runs, alloc) -> None:
+    L = []
+    add = L.append
+    add("# btfleet experiment paper: the seed's chapter 4, and allocation quality\n")
+    add(
+        f"Command: `{cfg.command}`  \nGrid NR = {cfg.robots}, NT = {cfg.tasks_per_robot}, repeats {cfg.repeats}, "
+        f"seed {cfg.seed}; map `paper` (50 m x 50 m), 2 stations, lockstep. Wall time {head['wall_s']:.0f} s. "
+        f"Tasks completed: {head['tasks_completed']}/{head['tasks_total']} over all runs.\n"
+    )
+    add("## Training curves (Figures 29, 30)\n")
+    add("| curve | repeats | epochs to stop (per repeat) | reached 96 % | final mean test accuracy | seed |")
+    add("| --- | --- | --- | --- | --- | --- |")
+    seed_says = {
+        "synthetic/default": "96 % target reached (Fig 29, mean of 100 runs)",
+        "synthetic/paper": "96 % reported for the linear net",
+        "simulation/default": "target reached on simulation data (Fig 30)",
+    }
+    for c in curves:
+        add(
+            f"| {c.name} | {len(c.reached)} | {c.epochs_to_target} | {sum(c.reached)}/{len(c.reached)} | "
+            f"{100 * c.test_accuracy[-1]:.1f} % | {seed_says.get(c.name, '')} |"
+        )
+    add("\n![Fig 29](figures/fig29_training_synthetic.png)\n![Fig 30](figures/fig30_training_simulation.png)\n")
+    add(
+        "The paper arch (4-20-20-2, linear) cannot fit dT = d/(60 V) to 5 % (docs/cid.md), so its curve is capped. "
+        "Retraining rows are few and noisy (real runs), so the 96 % target on them is rarely met; the curve stops at "
+        "the epoch cap.\n"
+    )
+    add(
+        "Retrained robots: "
+        + ", ".join(
+            f"{r.robot} ({r.rows} rows, {r.epochs} epochs, test acc {100 * r.test_accuracy:.0f} %)" for r in retrained
+        )
+        + "\n"
+    )
+    add("## Predictions vs actual (Figures 31-36)\n")
+    add(
+        "| CID | mean abs time error (min) | mean abs battery error (%) | mean predicted/actual time | "
+        "mean predicted/actual battery | seed |"
+    )
+    add("| --- | --- | --- | --- | --- | --- |")
+    seed_pred = {
+        "synthetic": "time ~2x off, battery up to 10x off",
+        "learned": 'errors "very small"',
+        "paper": "(not reported separately)",
+    }
+    for conf in ("synthetic", "learned", "paper"):
+        ps = [p for p in preds if p["config"] == conf]
+        rt = [p["dT_pred_min"] / p["dT_actual_min"] for p in ps if p["dT_actual_min"] > 0]
+        rb = [p["dB_pred_pct"] / p["dB_actual_pct"] for p in ps if p["dB_actual_pct"] > 0]
+        add(
+            f"| {conf} | {_f(head['mae'][conf]['dT_min'], 3)} | {_f(head['mae'][conf]['dB_pct'], 3)} | "
+            f"{_f(sum(rt) / len(rt) if rt else math.nan)} | {_f(sum(rb) / len(rb) if rb else math.nan)} | "
+            f"{seed_pred[conf]} |"
+        )
+    add("")
+    for n, name in (
+        (31, "time_error_synthetic"),
+        (32, "battery_error_synthetic"),
+        (33, "time_error_learned"),
+        (34, "battery_error_learned"),
+        (35, "time_abs_error"),
+        (36, "battery_abs_error"),
+    ):
+        add(f"![Fig {n}](figures/fig{n}_{name}.png)")
+    add("\n## Totals over NR and NT (Figures 37-40)\n")
+    add(
+        "| NR | NT | synthetic makespan s | learned makespan s | paper makespan s | synthetic distance m | "
+        "learned distance m | paper distance m |"
+    )
+    add("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    by = {(r["config"], r["robots"], r["tasks_per_robot"]): r for r in runs}
+    for nr in cfg.robots:
+        for nt in cfg.tasks_per_robot:
+            g = [by.get((c, nr, nt), {}) for c in ("synthetic", "learned", "paper")]
+            add(
+                f"| {nr} | {nt} | "
+                + " | ".join(_f(x.get("makespan_s"), 0) for x in g)
+                + " | "
+                + " | ".join(_f(x.get("distance_m"), 0) for x in g)
+                + " |"
+            )
+    add(
+        "\nThe seed: time grows faster than distance with NR (more robots, more detours); after retraining, "
+        "time and distance improve, distance most.\n"
+    )
+    for n, name in ((37, "time_synthetic"), (38, "distance_synthetic"), (39, "time_learned"), (40, "distance_learned")):
+        add(f"![Fig {n}](figures/fig{n}_total_{name}.png)")
+    add("\n## Allocation quality (not in the seed)\n")
+    add(
+        "Path model: static-map shortest paths from each robot's start through its tasks (open routes); times are "
+        "route lengths over the effective speed measured on task legs. (a) is Hungarian (exact) with one task per "
+        "robot, else OR-tools routing with a time limit (gap to an assignment-relaxation lower bound shown). "
+        "(c) and (d) are scored twice: the allocation they made, in the path model, and as measured in the "
+        "simulation (odometer incl. returns to stations and detours; makespan incl. auction latency).\n"
+    )
+    add("| method | mean distance / (a) | mean makespan / (a) |")
+    add("| --- | --- | --- |")
+    for m, v in head["ratios"].items():
+        add(f"| {m} | {_f(v['distance'])} | {_f(v['makespan'])} |")
+    add("\nPer cell:\n")
+    add("| NR | NT | method | distance m | makespan s | dist / (a) | makespan / (a) | (a) gap to bound |")
+    add("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    for r in alloc:
+        add(
+            f"| {r['robots']} | {r['tasks_per_robot']} | {r['method']} | {_f(r['distance_m'], 1)} | "
+            f"{_f(r['makespan_s'], 0)} | {_f(r['distance_ratio'])} | {_f(r['makespan_ratio'])} | "
+            f"{_f(100 * r['opt_distance_gap'], 1) + ' %' if not math.isnan(r['opt_distance_gap']) else '-'} |"
+        )
+    add("\n![allocation](figures/allocation_ratios.png)\n")
+    add("Tables: `training_curves.csv`, `predictions.csv`, `runs.csv`, `allocation.csv`; raw runs under `runs/`.\n")
+    path.write_text("\n".join(L) + "\n")
