@@ -270,6 +270,7 @@ def _row(
     transferred=None,
 ) -> dict:
     opt_s = best_m.makespan_m / v_eff
+    complete = completed is None or completed == total
     return {
         "robots": nr,
         "tasks_per_robot": nt,
@@ -277,8 +278,9 @@ def _row(
         "source": "simulation (odometer, last completion)" if measured else "path model",
         "distance_m": dist,
         "makespan_s": makespan_s,
-        "distance_ratio": dist / best_d.distance_m if best_d.distance_m else math.nan,
-        "makespan_ratio": makespan_s / opt_s if opt_s else math.nan,
+        # a run that lost tasks did less work: its ratios would flatter it, so they are left out
+        "distance_ratio": dist / best_d.distance_m if best_d.distance_m and complete else math.nan,
+        "makespan_ratio": makespan_s / opt_s if opt_s and complete else math.nan,
         "opt_distance_gap": (best_d.distance_m - bound_d) / best_d.distance_m if best_d.distance_m else math.nan,
         "bound_distance_m": bound_d,
         "bound_makespan_s": bound_m,

@@ -40,13 +40,16 @@ def write_report(path: Path, cfg, head, curves, retrained, preds, runs, alloc) -
         "Retraining rows are few and noisy (real runs), so the 96 % target on them is rarely met; the curve stops at "
         "the epoch cap.\n"
     )
-    add(
-        "Retrained robots: "
-        + ", ".join(
-            f"{r.robot} ({r.rows} rows, {r.epochs} epochs, test acc {100 * r.test_accuracy:.0f} %)" for r in retrained
+    add("Retrained copies (each robot's pass-1 rows, empty legs and task legs; MAE over those rows, in-sample):\n")
+    add("| robot | rows | epochs | test accuracy | MAE dT before -> after (min) | MAE dB before -> after (%) |")
+    add("| --- | --- | --- | --- | --- | --- |")
+    for r in retrained:
+        b, a = getattr(r, "mae_before", (math.nan,) * 2), getattr(r, "mae_after", (math.nan,) * 2)
+        add(
+            f"| {r.robot} | {r.rows} | {r.epochs} | {100 * r.test_accuracy:.0f} % | {b[0]:.3f} -> {a[0]:.3f} | "
+            f"{b[1]:.3f} -> {a[1]:.3f} |"
         )
-        + "\n"
-    )
+    add("")
     add("## Predictions vs actual (Figures 31-36)\n")
     add(
         "| CID | mean abs time error (min) | mean abs battery error (%) | mean predicted/actual time | "
@@ -122,5 +125,34 @@ def write_report(path: Path, cfg, head, curves, retrained, preds, runs, alloc) -
             f"{_f(100 * r['opt_distance_gap'], 1) + ' %' if not math.isnan(r['opt_distance_gap']) else '-'} |"
         )
     add("\n![allocation](figures/allocation_ratios.png)\n")
+    add("### Where (d) differs from (a): the data\n")
+    add(
+        "Routes are task indices per robot (robot order r1, r2, ...). Overhead = odometer / path-model distance of "
+        "the allocation (detours around obstacles and robots, returns to a station, transfers).\n"
+    )
+    add("| NR | NT | (a) routes | (d) routes | (d) dist / (a) | transfers | help calls | overhead |")
+    add("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    cell = {(r["robots"], r["tasks_per_robot"], r["method"]): r for r in alloc}
+    for nr in cfg.robots:
+        for nt in cfg.tasks_per_robot:
+            a, d = cell.get((nr, nt, "(a) optimal")), cell.get((nr, nt, "(d) default learned"))
+            m = cell.get((nr, nt, "(d) default learned measured"))
+            run = by.get(("learned", nr, nt), {})
+            if not (a and d and m):
+                continue
+            over = m["distance_m"] / d["distance_m"] if d["distance_m"] else math.nan
+            add(
+                f"| {nr} | {nt} | {a['routes']} | {d['routes']} | {_f(d['distance_ratio'])} | "
+                f"{run.get('transferred', '-')} | {run.get('help_calls', '-')} | {_f(over)} |"
+            )
+    lost = [r for r in runs if r["completed"] != r["tasks"]]
+    if lost:
+        add(
+            "\nRuns that did not finish every task (their ratios are left out of the means): "
+            + ", ".join(
+                f"{r['config']} {r['robots']}x{r['tasks_per_robot']} ({r['completed']}/{r['tasks']})" for r in lost
+            )
+            + "\n"
+        )
     add("Tables: `training_curves.csv`, `predictions.csv`, `runs.csv`, `allocation.csv`; raw runs under `runs/`.\n")
     path.write_text("\n".join(L) + "\n")

@@ -25,6 +25,8 @@ class Retrained:
     rows: int
     epochs: int
     test_accuracy: float
+    mae_before: tuple[float, float]  # (dT min, dB %) of the packaged network on the robot's rows
+    mae_after: tuple[float, float]  # the same for the retrained one
 
 
 def pooled_rows(run_dirs: list[Path], robot: str) -> tuple[np.ndarray, np.ndarray]:
@@ -74,7 +76,18 @@ def retrain_fleet(
             store.save_weights(arch, model.to_bytes(), rows_used=len(x))
         finally:
             store.close()
-        done.append(Retrained(robot, len(x), len(hist), float(hist[-1].test_accuracy)))
+        before = np.abs(packaged(arch).predict_batch(x) - y).mean(axis=0)
+        after = np.abs(model.predict_batch(x) - y).mean(axis=0)
+        done.append(
+            Retrained(
+                robot,
+                len(x),
+                len(hist),
+                float(hist[-1].test_accuracy),
+                tuple(map(float, before)),
+                tuple(map(float, after)),
+            )
+        )
     if not histories:
         raise ValueError("no robot recorded any CID row in the first pass: nothing to retrain on")
     return done, mean_curve(f"simulation/{arch}", histories)

@@ -58,9 +58,7 @@ def run_row(config: str, nr: int, nt: int, rc: int, summary: dict[str, Any]) -> 
         "transferred": t["transferred"],
         "makespan_s": summary.get("makespan_s"),
         "distance_m": summary["distance_m"]["total"],
-        "help_calls": len(summary.get("help_calls", []))
-        if isinstance(summary.get("help_calls"), list)
-        else summary.get("help_calls"),
+        "help_calls": summary.get("help_calls"),
         "collisions": sum(summary.get("collisions", {}).values()),
         "messages": summary.get("messages", {}).get("total"),
         "wall_s": summary.get("wall_s"),
