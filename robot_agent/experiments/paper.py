@@ -41,10 +41,12 @@ class Config:
     command: str = ""
     resume: bool = False
 
+    sim_cap: tuple[float, float] = (400.0, 300.0)  # simulated seconds: base + per task per robot
+
     def sim_time_limit(self, nt: int) -> float:
         """Simulated seconds a run may take: ample for NT tasks a robot (each ~150 s here), so a fleet stuck
         re-auctioning a task it cannot finish (the paper arch) stops instead of burning wall time."""
-        return 400.0 + 300.0 * nt
+        return self.sim_cap[0] + self.sim_cap[1] * nt
 
     @classmethod
     def quick(cls, out: Path, seed: int = 1) -> Config:
@@ -54,7 +56,8 @@ class Config:
             [1, 2],
             repeats=2,
             seed=seed,
-            jobs=4,
+            jobs=6,
+            sim_cap=(300.0, 175.0),
             synthetic_epochs=20,
             paper_epochs=3,
             retrain_epochs=60,
@@ -357,6 +360,24 @@ def _mean(v):
     return float(np.mean(v)) if v else math.nan
 
 
+def _common(alloc) -> dict:
+    """Mean ratios over the cells where every method has a finite ratio (a fair comparison of (c) and (d))."""
+    cells = {(r["robots"], r["tasks_per_robot"]) for r in alloc}
+    ok = [
+        c
+        for c in cells
+        if all(not math.isnan(r["distance_ratio"]) for r in alloc if (r["robots"], r["tasks_per_robot"]) == c)
+    ]
+    out = {"cells": sorted(ok)}
+    for m in sorted({r["method"] for r in alloc}):
+        rows = [r for r in alloc if r["method"] == m and (r["robots"], r["tasks_per_robot"]) in ok]
+        out[m] = {
+            "distance": _mean([r["distance_ratio"] for r in rows]),
+            "makespan": _mean([r["makespan_ratio"] for r in rows]),
+        }
+    return out
+
+
 def _headline(cfg, curves, retrained, preds, runs, alloc, wall_s) -> dict:
     def mae(conf, key):
         return _mean([abs(p[key]) for p in preds if p["config"] == conf])
@@ -381,6 +402,7 @@ def _headline(cfg, curves, retrained, preds, runs, alloc, wall_s) -> dict:
         "epochs_to_target": {c.name: c.epochs_to_target for c in curves},
         "reached_target": {c.name: c.reached for c in curves},
         "retrained": [r.__dict__ for r in retrained],
+        "ratios_common_cells": _common(alloc),
         "ratios": {
             m: {"distance": ratio(m, "distance_ratio"), "makespan": ratio(m, "makespan_ratio")}
             for m in sorted({r["method"] for r in alloc})

@@ -115,6 +115,17 @@ def write_report(path: Path, cfg, head, curves, retrained, preds, runs, alloc) -
     add("| --- | --- | --- |")
     for m, v in head["ratios"].items():
         add(f"| {m} | {_f(v['distance'])} | {_f(v['makespan'])} |")
+    common = head.get("ratios_common_cells")
+    if common:
+        add(
+            f"\nOn the cells where every configuration finished every task ({common['cells']}), a like-for-like "
+            "comparison of (c) and (d):\n"
+        )
+        add("| method | mean distance / (a) | mean makespan / (a) |")
+        add("| --- | --- | --- |")
+        for m, v in common.items():
+            if m != "cells":
+                add(f"| {m} | {_f(v['distance'])} | {_f(v['makespan'])} |")
     add("\nPer cell:\n")
     add("| NR | NT | method | distance m | makespan s | dist / (a) | makespan / (a) | (a) gap to bound |")
     add("| --- | --- | --- | --- | --- | --- | --- | --- |")

@@ -59,8 +59,9 @@ def test_quick_experiment(tmp_path):
     methods = {r["method"] for r in alloc}
     assert {"(a) optimal", "(b) greedy", "(c) paper synthetic", "(d) default learned"} <= methods
     for r in alloc:
-        if r["source"] == "path model" and r["method"] != "(a) optimal makespan":
-            assert float(r["distance_ratio"]) >= 1 - 1e-6, r  # nothing beats the optimum on its own model
+        # a run that lost tasks has no ratio (nan); nothing else beats the optimum on its own model
+        if r["source"] == "path model" and r["method"] != "(a) optimal makespan" and r["distance_ratio"] != "nan":
+            assert float(r["distance_ratio"]) >= 1 - 1e-6, r
     curves = _csv(out / "training_curves.csv")
     assert {c["curve"] for c in curves} == {"synthetic/default", "synthetic/paper", "simulation/default"}
     assert "Allocation quality" in (out / "report.md").read_text()

@@ -60,12 +60,16 @@ def abs_errors(path: Path, title: str, rows: list[dict], key: str, unit: str, co
     fig, ax = plt.subplots(figsize=(9, 3.4))
     cells = sorted({(r["robots"], r["tasks_per_robot"]) for r in rows})
     width = 0.8 / max(1, len(configs))
+    every: list[float] = []
     for k, conf in enumerate(configs):
         means = []
         for cell in cells:
             v = [abs(r[key]) for r in rows if r["config"] == conf and (r["robots"], r["tasks_per_robot"]) == cell]
             means.append(sum(v) / len(v) if v else float("nan"))
         ax.bar([i + k * width for i in range(len(cells))], means, width, label=conf)
+        every += [m for m in means if m == m and m > 0]
+    if every and max(every) > 30 * min(every):
+        ax.set_yscale("log")  # the paper arch is orders of magnitude off: keep the others readable
     ax.set_xticks([i + 0.4 - width / 2 for i in range(len(cells))], [f"{a}x{b}" for a, b in cells], fontsize=7)
     ax.set_xlabel("NR x NT")
     ax.set_ylabel(f"mean |predicted - actual| ({unit})")
