@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -27,6 +28,26 @@ sys.path.insert(0, str(ROOT))
 from protocol.transport import TransportSettings, open_session  # noqa: E402
 from tests.conftest import btfleet_cmd, free_port  # noqa: E402
 from tests.robot.helpers import ScriptedStation  # noqa: E402
+
+
+def top_mappings(pid: int, n: int = 8) -> list[tuple[str, float]]:
+    """The largest resident mappings (heap, anonymous, libraries, shared memory), MB."""
+    rss: dict[str, int] = {}
+    name = "[anon]"
+    for line in Path(f"/proc/{pid}/smaps").read_text().splitlines():
+        parts = line.split()
+        if parts and not parts[0].endswith(":"):
+            name = parts[5] if len(parts) > 5 else "[anon]"
+        elif parts and parts[0] == "Rss:":
+            rss[name] = rss.get(name, 0) + int(parts[1])
+    return [(k, round(v / 1024, 1)) for k, v in sorted(rss.items(), key=lambda kv: -kv[1])[:n]]
+
+
+def robot_cmd(*args: str) -> list[str]:
+    """The robot's command line as ``btfleet run`` starts it (the lean entry point, or ``btfleet robot``)."""
+    if os.environ.get("BTFLEET_RSS_FULL_CLI"):
+        return btfleet_cmd("robot", *args)
+    return [sys.executable, str(ROOT / "robot_agent" / "__main__.py"), "robot", *args]
 
 
 def mem(pid: int) -> dict:
@@ -43,6 +64,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=600)
     ap.add_argument("--map", default="paper")
+    ap.add_argument(
+        "--robot-log", help="write the robot's log here (with BTFLEET_LOG_LEVEL=DEBUG: RSS per start-up stage)"
+    )
     args = ap.parse_args()
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     router = open_session(TransportSettings(mode="router", listen=[endpoint]))
@@ -58,10 +82,12 @@ def main() -> None:
             procs.append(world)
             world.stdout.readline()
             t0 = time.monotonic()
+            log_to = open(args.robot_log, "w") if args.robot_log else subprocess.DEVNULL  # noqa: SIM115
             robot = subprocess.Popen(
-                btfleet_cmd("robot", "--fleet", fleet, "--connect", endpoint, "--id", "r1", "--cid-db",
+                robot_cmd("--fleet", fleet, "--connect", endpoint, "--id", "r1", "--cid-db",
                             f"{tmp}/r1.db", "--spawn", "10,10,0"),
-                stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, cwd=ROOT,
+                stdout=subprocess.PIPE, stderr=log_to,
+                text=True, cwd=ROOT,
             )  # fmt: skip
             procs.append(robot)
             robot.stdout.readline()
@@ -73,6 +99,7 @@ def main() -> None:
             s.award(tasks[0], "r1")
             s.wait(lambda: s.clock is not None and s.clock.step >= args.steps, 120, f"{args.steps} steps")
             robot_mem, world_mem = mem(robot.pid), mem(world.pid)
+            robot_top = top_mappings(robot.pid)
             s.close()
         finally:
             for p in procs:
@@ -88,6 +115,7 @@ def main() -> None:
     torch_mb = round(int(torch_proc.stdout.strip()) / 1024, 1)
     print(f"robot  rss {robot_mem['rss_mb']:6.1f} MB  peak {robot_mem['peak_mb']:6.1f} MB  torch mapped: "
           f"{robot_mem['torch_mapped']}  (ready {ready_s:.2f} s wall after start)")  # fmt: skip
+    print("robot's largest mappings (MB): " + ", ".join(f"{Path(k).name} {v}" for k, v in robot_top))
     print(f"world  rss {world_mem['rss_mb']:6.1f} MB  peak {world_mem['peak_mb']:6.1f} MB")
     print(f"python -c 'import torch'  rss {torch_mb:6.1f} MB")
     summary = {

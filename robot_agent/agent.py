@@ -12,6 +12,7 @@ that breaks a handler is logged and counted too, and the robot carries on.
 from __future__ import annotations
 
 import collections
+import dataclasses
 import logging
 import math
 import threading
@@ -92,13 +93,31 @@ class RobotConfig:
     extra: dict = field(default_factory=dict)
 
 
+class RobotTransport(TransportSettings):
+    """The robot's Zenoh settings: the given ones without shared memory.
+
+    With it on, every robot maps the 16 MB segment its peers publish from and counts all of it in its
+    resident set (16 of a robot's ~80 MB); a robot's messages are a few hundred bytes, which the
+    loopback socket carries as fast.
+    """
+
+    @classmethod
+    def of(cls, settings: TransportSettings) -> RobotTransport:
+        return cls(**{f.name: getattr(settings, f.name) for f in dataclasses.fields(TransportSettings)})
+
+    def zenoh_config(self):
+        cfg = super().zenoh_config()
+        cfg.insert_json5("transport/shared_memory/enabled", "false")
+        return cfg
+
+
 class RobotAgent:
     """One robot: ``RobotAgent(config, settings).start()`` then ``run(stop)``."""
 
     def __init__(self, config: RobotConfig, settings: TransportSettings) -> None:
         self.cfg = config
         self.id = config.id
-        self.node = Node(settings, config.fleet, "robot", config.id)
+        self.node = Node(RobotTransport.of(settings), config.fleet, "robot", config.id)
         registration = RobotRegistration(
             robot=config.id,
             radius_m=config.radius,
@@ -496,7 +515,7 @@ class RobotAgent:
 
     def _publish_info(self, force: bool = False) -> None:
         a = self.assignment
-        state = (a.task_id if a else None, self.cid.store.count(), self.cid.trained_at)
+        state = (a.task_id if a else None, self.cid.rows, self.cid.trained_at)
         if not force and state == self._info_last and self.now - self._info_at < self.cfg.info_period_s:
             return
         self._info_last, self._info_at = state, self.now

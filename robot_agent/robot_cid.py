@@ -86,6 +86,8 @@ class RobotCID:
         self.avg_speed = default_speed
         self.trained_at: float | None = None
         self.rows_written = 0
+        #: Rows in the store (only ``store_row`` adds or replaces any): read every step, so not a query each time.
+        self.rows = self.store.count()
         #: Static plans between fixed points, (xa, ya, xb, yb) rounded to 1 cm -> (d, np) or None.
         self._legs: dict[tuple, tuple[float, int] | None] = {}
 
@@ -175,6 +177,7 @@ class RobotCID:
     def store_row(self, row: Row) -> None:
         how = self.store.add(row)
         self.rows_written += 1
+        self.rows = self.store.count()
         log.info(
             "CID row %s (%s %s): d %.1f m, np %d, B %.1f %%, V %.2f m/s -> dT %.3f min, dB %.2f %%",
             how, row.kind, row.outcome, row.d, row.np, row.B, row.V, row.dT, row.dB,

@@ -118,6 +118,18 @@ def cpu_s(pid: int | None) -> float | None:
         return None
 
 
+def _lean_robot(template: list[str], aliases: dict[str, list[str]]) -> list[str]:
+    """``btfleet robot ...`` from this checkout -> ``python robot_agent/__main__.py robot ...`` (same options).
+
+    The lean entry point skips the whole CLI (about 10 MB less per robot); other commands are kept.
+    """
+    btfleet = aliases.get("btfleet", [])
+    if template[:2] != ["btfleet", "robot"] or len(btfleet) != 2 or not btfleet[1].endswith("cli.py"):
+        return template
+    lean = Path(btfleet[1]).parent / "robot_agent" / "__main__.py"
+    return [btfleet[0], str(lean), *template[1:]] if lean.is_file() else template
+
+
 def _expand(template: list[str], values: dict[str, str | list[str]], aliases: dict[str, list[str]]) -> list[str]:
     """Fill ``{name}`` placeholders; an argument that is exactly ``{name}`` with a list value becomes those args."""
     out: list[str] = []
@@ -191,6 +203,8 @@ class Runner:
     # Processes ---------------------------------------------------------------------------------
     def _spec(self, name: str, role: str, values: dict[str, Any], after: list[str] | None = None) -> ProcessSpec:
         template = getattr(self.sc.commands, role)
+        if role == "robot":
+            template = _lean_robot(template, self.aliases)
         ready_text = self.sc.commands.ready.get(role)
         ready = Ready(line=ready_text.replace("{id}", values.get("id", "")), timeout_s=60.0) if ready_text else None
         argv = _expand(

@@ -10,6 +10,11 @@ hundred iterations instead of a few hundred thousand heap operations.
 Both searches live in one array of 2N cells (forward in [0, N), backward in [N, 2N)) so one
 set of numpy calls advances both fronts. The grid is padded with a blocked border so
 neighbour indices never leave the array.
+
+Memory: a robot plans on one map, so the per-search arrays (distances, parents, settled flags,
+potential) live in one scratch set per grid size, reused by every search instead of being
+allocated (and page-faulted in) three times per bid; the allowed moves are one bit mask byte per
+cell, not eight booleans; a distance field keeps each cell's move towards its parent (int8).
 """
 
 from __future__ import annotations
@@ -22,6 +27,35 @@ SQRT2 = math.sqrt(2.0)
 #: Straight moves first, then diagonals; costs in cells.
 _MOVES = [(0, 1), (0, -1), (1, 0), (-1, 0), (1, 1), (1, -1), (-1, 1), (-1, -1)]
 _COSTS = np.array([1.0, 1.0, 1.0, 1.0, SQRT2, SQRT2, SQRT2, SQRT2])
+
+
+class _Scratch:
+    """Reusable per-search arrays for grids of ``n`` padded cells (both fronts: 2n)."""
+
+    _pool: dict[int, _Scratch] = {}
+
+    def __init__(self, n: int) -> None:
+        self.dist = np.empty(2 * n)
+        self.parent = np.empty(2 * n, dtype=np.int32)
+        self.settled = np.empty(2 * n, dtype=bool)
+        self.pot = np.empty(n)
+
+    @classmethod
+    def get(cls, n: int) -> _Scratch:
+        if n not in cls._pool:
+            cls._pool.clear()  # one map per process: do not keep the arrays of another size
+            cls._pool[n] = cls(n)
+        return cls._pool[n]
+
+
+def _last_of_each(cur: np.ndarray) -> np.ndarray:
+    """``cur`` without repeats, keeping each cell's last occurrence, in order (cells can be queued twice)."""
+    if cur.size < 2:
+        return cur
+    _, first_in_reversed = np.unique(cur[::-1], return_index=True)
+    if first_in_reversed.size == cur.size:
+        return cur
+    return cur[np.sort(cur.size - 1 - first_in_reversed)]
 
 
 class SearchGrid:
@@ -37,20 +71,25 @@ class SearchGrid:
         self.n = self.free.size
         self.offsets = np.array([dr * self.width + dc for dr, dc in _MOVES], dtype=np.int64)
         self.costs = _COSTS
-        # ok[i, k]: the move k from cell i stays on free cells; a diagonal also needs both
+        # bit k of okbits[i]: the move k from cell i stays on free cells; a diagonal also needs both
         # straight neighbours free (the robot must not cut a corner).
         p = padded
-        ok = np.zeros((h + 2, w + 2, 8), dtype=bool)
+        bits = np.zeros((h + 2, w + 2), dtype=np.uint8)
         inner = p[1:-1, 1:-1]
         for k, (dr, dc) in enumerate(_MOVES):
             dest = p[1 + dr : h + 1 + dr, 1 + dc : w + 1 + dc]
             m = inner & dest
             if dr and dc:
                 m = m & p[1 + dr : h + 1 + dr, 1 : w + 1] & p[1 : h + 1, 1 + dc : w + 1 + dc]
-            ok[1:-1, 1:-1, k] = m
-        self.ok = ok.reshape(self.n, 8)
+            bits[1:-1, 1:-1] |= m.view(np.uint8) << k
+        self.okbits = bits.ravel()
+        self._bit = (np.uint8(1) << np.arange(8, dtype=np.uint8)).astype(np.uint8)
         self._rows = np.arange(-1.0, h + 1.0)[:, None]
         self._cols = np.arange(-1.0, w + 1.0)[None, :]
+
+    def ok(self, cells: np.ndarray) -> np.ndarray:
+        """ok[i, k]: move k from cell i stays on free cells (a diagonal also needs both straight neighbours)."""
+        return (self.okbits[cells][:, None] & self._bit) != 0
 
     def index(self, row: int, col: int) -> int:
         return (row + 1) * self.width + col + 1
@@ -83,11 +122,11 @@ class SearchGrid:
             return 0.0, [start]
         n = self.n
         width = 1.0 - focus
-        pot = self._potential(start, goal, focus)
-        dist = np.full(2 * n, np.inf)
-        parent = np.empty(2 * n, dtype=np.int32)  # only read along settled paths
-        settled = np.zeros(2 * n, dtype=bool)
-        tag = np.empty(2 * n, dtype=np.int32)
+        sc = _Scratch.get(n)
+        pot = self._potential(start, goal, focus, sc)
+        dist, parent, settled = sc.dist, sc.parent, sc.settled  # parent is only read along settled paths
+        dist.fill(np.inf)
+        settled.fill(False)
         dist[s] = 0.0
         dist[n + t] = 0.0
         open_ = np.array([s, n + t], dtype=np.int64)
@@ -100,9 +139,7 @@ class SearchGrid:
             open_ = open_[~sel]
             cur = cur[~settled[cur]]
             if cur.size:
-                ar = np.arange(cur.size, dtype=np.int32)
-                tag[cur] = ar
-                cur = cur[tag[cur] == ar]  # a cell may have been queued more than once: keep one
+                cur = _last_of_each(cur)  # a cell may have been queued more than once: keep one
                 settled[cur] = True
                 back = cur >= n
                 cell = cur - n * back  # the same grid cell for both fronts
@@ -114,7 +151,7 @@ class SearchGrid:
                     + self.costs
                     + sign[:, None] * pot[cell[:, None] + self.offsets]
                 )
-                keep = self.ok[cell] & (cost < dist[nb])
+                keep = self.ok(cell) & (cost < dist[nb])
                 nb, cost = nb[keep], cost[keep]
                 if nb.size:
                     src = np.repeat(cur, 8)[keep.ravel()]
@@ -140,37 +177,43 @@ class SearchGrid:
         cells = [self.cell(i) for i in reversed(forward)] + [self.cell(i) for i in backward[1:]]
         return best + focus * _octile(*start, *goal), cells
 
-    def _potential(self, start: tuple[int, int], goal: tuple[int, int], focus: float) -> np.ndarray:
-        """The forward potential of every cell (the backward one is its negation)."""
-        pot = np.zeros((self.shape[0] + 2, self.width))
+    def _potential(self, start: tuple[int, int], goal: tuple[int, int], focus: float, sc: _Scratch) -> np.ndarray:
+        """The forward potential of every cell (the backward one is its negation), in ``sc.pot``."""
+        shape = (self.shape[0] + 2, self.width)
+        pot, tmp = sc.pot.reshape(shape), sc.dist[: self.n].reshape(shape)  # dist is filled after this
+        pot.fill(0.0)
         if focus == 0.0:
-            return pot.reshape(-1)
+            return sc.pot
         half = 0.5 * focus
         for (r, c), sign in ((goal, half), (start, -half)):
             dr = np.abs(self._rows - r)
             dc = np.abs(self._cols - c)
-            # octile = |dr| + |dc| + (sqrt2 - 2) min(|dr|, |dc|)
-            pot += (sign * (SQRT2 - 2.0)) * np.minimum(dr, dc)
+            # octile = |dr| + |dc| + (sqrt2 - 2) min(|dr|, |dc|); the same operations, in place
+            np.minimum(dr, dc, out=tmp)
+            tmp *= sign * (SQRT2 - 2.0)
+            pot += tmp
             pot += sign * dr
             pot += sign * dc
-        return pot.reshape(-1)
+        return sc.pot
 
     def distance_field(self, source: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-        """Distances (cells) from ``source`` to every cell, and each cell's parent towards it.
+        """Distances (cells) from ``source`` to every cell, and each cell's move towards its parent.
 
-        Both are flat arrays over the padded grid; unreachable cells read inf and -1.
+        Both are flat arrays over the padded grid (``path_from_field`` walks the moves); unreachable
+        cells read inf and -1.
         """
         n = self.n
-        dist = np.full(n, np.inf)
-        parent = np.full(n, -1, dtype=np.int32)
+        sc = _Scratch.get(n)
+        dist, settled = sc.dist[:n], sc.settled[:n]
+        dist.fill(np.inf)
+        moves = np.full(n, -1, dtype=np.int8)
         if not self.is_free(*source):
-            return dist, parent
-        settled = np.zeros(n, dtype=bool)
-        tag = np.empty(n, dtype=np.int32)
+            return dist.copy(), moves
+        settled.fill(False)
+        move_of = np.arange(8, dtype=np.int8)
         s = self.index(*source)
         dist[s] = 0.0
         open_ = np.array([s], dtype=np.int64)
-        ok = self.ok
         band = 0
         while open_.size:
             sel = dist[open_] < band + 1
@@ -178,29 +221,28 @@ class SearchGrid:
             open_ = open_[~sel]
             cur = cur[~settled[cur]]
             if cur.size:
-                ar = np.arange(cur.size, dtype=np.int32)
-                tag[cur] = ar
-                cur = cur[tag[cur] == ar]
+                cur = _last_of_each(cur)
                 settled[cur] = True
                 nb = cur[:, None] + self.offsets
                 cost = dist[cur][:, None] + self.costs
-                keep = ok[cur] & (cost < dist[nb])
+                keep = self.ok(cur) & (cost < dist[nb])
                 nb, cost = nb[keep], cost[keep]
                 if nb.size:
-                    src = np.repeat(cur, 8)[keep.ravel()]
+                    move = np.broadcast_to(move_of, keep.shape)[keep]  # the move that reached nb
                     np.minimum.at(dist, nb, cost)
                     won = dist[nb] == cost
-                    parent[nb[won]] = src[won]
+                    moves[nb[won]] = move[won]
                     open_ = np.concatenate([open_, nb])
             band += 1
-        return dist, parent
+        return dist.copy(), moves
 
-    def path_from_field(self, parent: np.ndarray, cell: tuple[int, int]) -> list[tuple[int, int]]:
-        """Cells from ``cell`` to the field's source, following parents."""
+    def path_from_field(self, moves: np.ndarray, cell: tuple[int, int]) -> list[tuple[int, int]]:
+        """Cells from ``cell`` to the field's source, following the moves towards each parent."""
         i = self.index(*cell)
         out = [cell]
-        while parent[i] >= 0:
-            i = int(parent[i])
+        offsets = self.offsets.tolist()
+        while moves[i] >= 0:
+            i -= offsets[moves[i]]
             out.append(self.cell(i))
         return out
 
