@@ -39,6 +39,7 @@ class _Scratch:
         self.parent = np.empty(2 * n, dtype=np.int32)
         self.settled = np.empty(2 * n, dtype=bool)
         self.pot = np.empty(n)
+        self.tag = np.empty(2 * n, dtype=np.int32)
 
     @classmethod
     def get(cls, n: int) -> _Scratch:
@@ -48,14 +49,11 @@ class _Scratch:
         return cls._pool[n]
 
 
-def _last_of_each(cur: np.ndarray) -> np.ndarray:
+def _last_of_each(cur: np.ndarray, sc: _Scratch) -> np.ndarray:
     """``cur`` without repeats, keeping each cell's last occurrence, in order (cells can be queued twice)."""
-    if cur.size < 2:
-        return cur
-    _, first_in_reversed = np.unique(cur[::-1], return_index=True)
-    if first_in_reversed.size == cur.size:
-        return cur
-    return cur[np.sort(cur.size - 1 - first_in_reversed)]
+    ar = np.arange(cur.size, dtype=np.int32)
+    sc.tag[cur] = ar
+    return cur[sc.tag[cur] == ar]
 
 
 class SearchGrid:
@@ -139,7 +137,7 @@ class SearchGrid:
             open_ = open_[~sel]
             cur = cur[~settled[cur]]
             if cur.size:
-                cur = _last_of_each(cur)  # a cell may have been queued more than once: keep one
+                cur = _last_of_each(cur, sc)  # a cell may have been queued more than once: keep one
                 settled[cur] = True
                 back = cur >= n
                 cell = cur - n * back  # the same grid cell for both fronts
@@ -221,7 +219,7 @@ class SearchGrid:
             open_ = open_[~sel]
             cur = cur[~settled[cur]]
             if cur.size:
-                cur = _last_of_each(cur)
+                cur = _last_of_each(cur, sc)
                 settled[cur] = True
                 nb = cur[:, None] + self.offsets
                 cost = dist[cur][:, None] + self.costs
