@@ -90,6 +90,9 @@ class RobotCID:
         self.rows = self.store.count()
         #: Static plans between fixed points, (xa, ya, xb, yb) rounded to 1 cm -> (d, np) or None.
         self._legs: dict[tuple, tuple[float, int] | None] = {}
+        #: The bid's task leg (start -> goal on the static map) of recent announcements: a task auctioned
+        #: again (a new round, a transfer) is not searched again. Exact: the static map never changes.
+        self._task_plans = _StaticPlans(planner)
 
     def close(self) -> None:
         self.store.close()
@@ -99,7 +102,7 @@ class RobotCID:
         """The BID for a task (three chained evaluations), with one model for all three."""
         return compute_bid(
             self.slot.model,
-            self.planner,
+            self._task_plans,
             position=position,
             battery=battery,
             speed=self.avg_speed,
@@ -206,3 +209,27 @@ class RobotCID:
                 r.rows, r.epochs, r.test_mae_before[0], r.test_mae_after[0], r.test_mae_before[1], r.test_mae_after[1],
             )  # fmt: skip
         return True
+
+
+class _StaticPlans:
+    """The planner, with static (``dynamic=False``) plans remembered by their exact end points (LRU)."""
+
+    def __init__(self, planner, size: int = 64) -> None:
+        self.planner, self.size = planner, size
+        self._plans: dict[tuple, object] = {}
+
+    def plan(self, start: Point, goal: Point, *, dynamic: bool = True):
+        if dynamic:
+            return self.planner.plan(start, goal, dynamic=True)
+        key = (*start, *goal)
+        if key in self._plans:
+            self._plans[key] = self._plans.pop(key)  # most recently used last
+            return self._plans[key]
+        plan = self.planner.plan(start, goal, dynamic=False)
+        if len(self._plans) >= self.size:
+            self._plans.pop(next(iter(self._plans)))
+        self._plans[key] = plan
+        return plan
+
+    def nearest_station(self, point: Point):
+        return self.planner.nearest_station(point)
