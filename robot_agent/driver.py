@@ -19,6 +19,7 @@ import numpy as np
 from protocol.messages import Pose, RangeScan
 
 from .motion import MotionLimits, PathFollower
+from .tracks import Tracker
 
 log = logging.getLogger("btfleet.robot.driver")
 
@@ -50,11 +51,13 @@ class Driver:
         self.failures = 0
         self.replans = 0
         self._near_static: np.ndarray | None = None
+        #: Moving things seen in the scan; kept across replans so their velocities stay known.
+        self.tracker = Tracker(small_m=limits.small_blob_m)
         #: Simulated time of the next plan attempt after a failed one.
         self._retry_at = -math.inf
 
     def on_map(self, pose: Pose, points: np.ndarray) -> np.ndarray:
-        """Which scan points (robot frame) lie on the static map (within two cells of a wall)."""
+        """Which scan points (robot frame) lie on the static map (within two cells of a wall or the edge)."""
         if self._near_static is None:
             blocked = self.planner.map.blocked
             near = blocked.copy()
@@ -62,6 +65,8 @@ class Driver:
                 near |= np.roll(blocked, dr, axis=0)
             for dc in (-2, -1, 1, 2):
                 near |= np.roll(near, dc, axis=1)
+            # The map's edge is a wall too (the world bounds it), though no cell inside is blocked.
+            near[:2, :] = near[-2:, :] = near[:, :2] = near[:, -2:] = True
             self._near_static = near
         m = self.planner.map
         c, s_ = math.cos(pose.theta), math.sin(pose.theta)
@@ -114,7 +119,7 @@ class Driver:
             return False
         self.failures = 0
         limits = dataclasses.replace(self.limits, goal_tolerance=self.tolerance)
-        self.follower = PathFollower(list(plan.waypoints), limits)
+        self.follower = PathFollower(list(plan.waypoints), limits, tracker=self.tracker)
         return True
 
     def _block_near(self, pose: Pose, scan: RangeScan) -> None:
