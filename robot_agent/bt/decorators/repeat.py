@@ -36,6 +36,36 @@ class _Loop(Decorator):
         self._done = 0
         self.child.halt()
 
+    #: The child status that counts one cycle; reaching the limit returns it, and ``ends`` stops the loop.
+    counts: int
+    ends: int
+
+    def tick(self) -> int:
+        if self._dynamic:
+            self._start()
+        limit, counts, ends = self._limit, self.counts, self.ends
+        if limit != -1 and self._done >= limit:
+            self._child_status = -1
+            self._done = 0
+            return counts
+        while True:
+            s = self._child_tick()
+            self._child_status = s
+            if s == counts:
+                self._done += 1
+                if limit == -1:
+                    return RUNNING
+                if self._done >= limit:
+                    self._done = 0
+                    return counts
+            elif s == ends:
+                self._done = 0
+                return ends
+            elif s == 1 and s is not True:
+                return RUNNING
+            else:
+                raise bad_child_status(self, s)
+
 
 class Repeat(_Loop):
     """Tick the child until it has succeeded ``num_cycles`` times; fail as soon as it fails."""
@@ -43,32 +73,7 @@ class Repeat(_Loop):
     type_id = "Repeat"
     count_port = "num_cycles"
     ports = (input_port("num_cycles", int, description="repetitions (-1: forever)"),)
-
-    def tick(self) -> int:
-        if self._dynamic:
-            self._start()
-        limit = self._limit
-        if limit != -1 and self._done >= limit:
-            self._child_status = -1
-            self._done = 0
-            return SUCCESS
-        while True:
-            s = self._child_tick()
-            self._child_status = s
-            if s == 2:
-                self._done += 1
-                if limit == -1:
-                    return RUNNING
-                if self._done >= limit:
-                    self._done = 0
-                    return SUCCESS
-            elif s == 3:
-                self._done = 0
-                return FAILURE
-            elif s == 1 and s is not True:
-                return RUNNING
-            else:
-                raise bad_child_status(self, s)
+    counts, ends = SUCCESS, FAILURE
 
 
 class RetryUntilSuccessful(_Loop):
@@ -77,29 +82,4 @@ class RetryUntilSuccessful(_Loop):
     type_id = "RetryUntilSuccessful"
     count_port = "num_attempts"
     ports = (input_port("num_attempts", int, description="attempts (-1: forever)"),)
-
-    def tick(self) -> int:
-        if self._dynamic:
-            self._start()
-        limit = self._limit
-        if limit != -1 and self._done >= limit:
-            self._child_status = -1
-            self._done = 0
-            return FAILURE
-        while True:
-            s = self._child_tick()
-            self._child_status = s
-            if s == 3:
-                self._done += 1
-                if limit == -1:
-                    return RUNNING
-                if self._done >= limit:
-                    self._done = 0
-                    return FAILURE
-            elif s == 2:
-                self._done = 0
-                return SUCCESS
-            elif s == 1 and s is not True:
-                return RUNNING
-            else:
-                raise bad_child_status(self, s)
+    counts, ends = FAILURE, SUCCESS
