@@ -173,7 +173,7 @@ class RobotAgent:
         grid = self.platform.static_map()
         log.debug("RSS %.1f MB with the map", memory.rss_mb())
         self.map_stations = list(grid.stations)
-        self.planner = Planner.from_occupancy_grid(grid, robot_radius=cfg.radius, margin=0.1)
+        self.planner = Planner.from_occupancy_grid(grid, robot_radius=cfg.radius, margin=self.limits.plan_margin)
         self.planner.warm()
         memory.trim()
         log.debug("RSS %.1f MB with the planner", memory.rss_mb())
@@ -427,11 +427,15 @@ class RobotAgent:
         return 3
 
     def _watch_motion(self) -> None:
-        """A robot that keeps commanding motion but stays within 0.5 m for ``stuck_s`` cannot move."""
+        """A robot that keeps trying to drive but stays within 0.5 m for ``stuck_s`` cannot move.
+
+        Trying means commanding motion or having a drive under way: a boxed-in robot mostly stands and
+        replans, which must count too."""
         st = self.platform.state
         if st is None or self.now < self._stuck_until:
             return
-        wants = abs(self.cmd_last[0]) > 0.05
+        driving = self.driver.underway and self.driver.stepped_at >= self.now - 2 * self.dt
+        wants = abs(self.cmd_last[0]) > 0.05 or driving
         here = (st.pose.x, st.pose.y)
         ref = self._stuck_ref
         if not wants or ref is None or math.dist(here, ref[:2]) > 0.5:

@@ -55,6 +55,9 @@ class Driver:
         self.tracker = Tracker(small_m=limits.small_blob_m)
         #: Simulated time of the next plan attempt after a failed one.
         self._retry_at = -math.inf
+        #: Driving somewhere and not there yet, as of the step at ``stepped_at``: "trying to move".
+        self.underway = False
+        self.stepped_at = -math.inf
 
     def on_map(self, pose: Pose, points: np.ndarray) -> np.ndarray:
         """Which scan points (robot frame) lie on the static map (within two cells of a wall or the edge)."""
@@ -89,7 +92,7 @@ class Driver:
         self.follower, self.failures, self._retry_at = None, 0, -math.inf
 
     def stop(self) -> None:
-        self.goal, self.follower = None, None
+        self.goal, self.follower, self.underway = None, None, False
 
     def remaining(self, pose: Pose, goal: Point) -> tuple[float, int] | None:
         """Length and segment count of the rest of the current path, if it leads to ``goal``.
@@ -133,6 +136,11 @@ class Driver:
         self.planner.block_scan((pose.x, pose.y, pose.theta), near)
 
     def step(self, pose: Pose, velocity: tuple[float, float], scan: RangeScan, t: float, dt: float) -> DriveStep:
+        out = self._step(pose, velocity, scan, t, dt)
+        self.underway, self.stepped_at = self.goal is not None and not (out.arrived or out.failed), t
+        return out
+
+    def _step(self, pose: Pose, velocity: tuple[float, float], scan: RangeScan, t: float, dt: float) -> DriveStep:
         if self.goal is None:
             return DriveStep()
         if math.dist((pose.x, pose.y), self.goal) <= self.tolerance:

@@ -53,6 +53,12 @@ class MotionLimits:
     #: Time from the scan's stamp until a new command acts (the lockstep lag of two steps plus one).
     latency_s: float = 0.3
 
+    @property
+    def plan_margin(self) -> float:
+        """How far beyond ``radius`` the planner keeps paths from walls: past ``clearance``, so a robot on
+        its path is not already too close (and does not dither between escaping and going on)."""
+        return self.clearance + 0.05
+
 
 def wrap(angle: float) -> float:
     """Angle wrapped into (-pi, pi]."""
@@ -62,13 +68,41 @@ def wrap(angle: float) -> float:
 def carrot(
     path: list[tuple[float, float]], index: int, x: float, y: float, lookahead: float
 ) -> tuple[int, float, float]:
-    """The first path point at least ``lookahead`` away, searching forward from ``index``.
+    """The pure-pursuit carrot: the point ``lookahead`` further along the path than the robot's
+    projection onto it.
 
-    Returns the new index (waypoints already passed are skipped) and the carrot.
+    ``index`` is the next waypoint (the segment ``index - 1 -> index`` is being followed); the robot's
+    nearest segment among the next few becomes the new one, so passed waypoints are skipped. Steering at
+    a point on the path, not at a far waypoint, brings a robot pushed aside (by avoidance) back onto the
+    path, which is clear of walls, instead of cutting a corner towards the waypoint.
     """
-    while index < len(path) - 1 and math.dist((x, y), path[index]) < lookahead:
-        index += 1
-    return index, path[index][0], path[index][1]
+    n = len(path)
+    if n == 1:
+        return 0, path[0][0], path[0][1]
+    best, proj, best_d = index, path[max(index, 1)], math.inf
+    for j in range(max(index, 1), min(max(index, 1) + 4, n)):
+        p = _project((x, y), path[j - 1], path[j])
+        d = math.dist((x, y), p)
+        if d <= best_d + 1e-9:
+            best, proj, best_d = j, p, d
+    left, j, at = lookahead, best, proj
+    while True:
+        step = math.dist(at, path[j])
+        if step >= left or j == n - 1:
+            u = min(1.0, left / step) if step > 1e-9 else 1.0
+            return best, at[0] + u * (path[j][0] - at[0]), at[1] + u * (path[j][1] - at[1])
+        left -= step
+        at, j = path[j], j + 1
+
+
+def _project(p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
+    """The point of segment a-b nearest to p."""
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    length2 = dx * dx + dy * dy
+    if length2 < 1e-12:
+        return a
+    u = max(0.0, min(1.0, ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / length2))
+    return a[0] + u * dx, a[1] + u * dy
 
 
 def pure_pursuit(pose: Pose, target: tuple[float, float], limits: MotionLimits) -> tuple[float, float]:
@@ -116,8 +150,9 @@ def min_clearance(points: np.ndarray, v: float, w: float, horizon: float, extra:
 def escape(points: np.ndarray, limits: MotionLimits, extra: np.ndarray | None = None) -> tuple[float, float] | None:
     """A straight move away from a point closer than ``radius + escape_gap`` (plus its ``extra``), or None.
 
-    The move (forwards or backwards, whichever leads away) must keep clear of everything else the scan
-    sees for the next 0.6 s; if both ways are blocked the robot stays put.
+    The move (forwards or backwards, whichever leads away from a point ahead or behind) must keep clear
+    of everything else the scan sees for the next 0.6 s, or the robot stays put. A point beside the
+    robot gives None: no straight move gets away from it.
     """
     if points.shape[0] == 0:
         return None
@@ -127,14 +162,13 @@ def escape(points: np.ndarray, limits: MotionLimits, extra: np.ndarray | None = 
     if gap[i] > limits.radius + limits.escape_gap:
         return None
     near = points[i]
+    if abs(near[0]) <= 0.5 * dist[i]:
+        # Beside the robot: driving straight either way gains nothing; the sampler turns away instead.
+        return None
     others = points[np.linalg.norm(points - near, axis=1) > 0.7]
     away = -limits.escape_v if near[0] > 0 else limits.escape_v
-    for v in (away, -away):
-        # Towards the thing only if it is beside the robot, not ahead or behind.
-        if (v > 0) == (near[0] > 0) and abs(near[0]) > 0.5 * dist[i]:
-            continue
-        if min_clearance(others, v, 0.0, 0.6) > limits.radius + 0.05:
-            return v, 0.0
+    if min_clearance(others, away, 0.0, 0.6) > limits.radius + 0.05:
+        return away, 0.0
     return 0.0, 0.0
 
 

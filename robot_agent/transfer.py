@@ -174,7 +174,7 @@ class Transfer:
                 r.winner, r.phase, r.attempts, r.sent_at = robot, "awarding", 0, -math.inf
                 self._send_award(r)
                 return
-        answers = f"{len(r.bids)} answer(s), none finite" if r.bids else "no answer"
+        answers = ", ".join(_answer(b) for b in r.bids.values()) or "no answer"
         self._fail(f"round {r.round}: {why + '; ' if why else ''}{answers}")
 
     def _fail(self, why: str) -> None:
@@ -255,3 +255,10 @@ class Transfer:
             return
         if status.round == r.round and status.done_subtasks > r.handover_index:
             self._done(r)
+
+
+def _answer(bid: Bid) -> str:
+    """One bidder's answer, for a help call's text: "r2 cannot (requires handover)", "r3 BID inf"."""
+    if bid.kind == BidKind.CANNOT:
+        return f"{bid.robot} cannot" + (f" ({bid.reason})" if bid.reason else "")
+    return f"{bid.robot} BID {bid.value:.4g}"
