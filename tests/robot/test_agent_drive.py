@@ -64,7 +64,7 @@ def test_drives_between_shelves_in_the_warehouse(start_world, start_robot, stati
 
 
 def test_avoids_dynamic_obstacles_crossing_its_way(start_world, start_robot, station, observer):
-    start_world("--obstacles", "2", "--seed", "3")
+    start_world("--obstacles", "2", "--seed", "1")
     s = station()
     start_robot("r1", "--spawn", "4,4,0")
     task = s.task((4.0, 4.0), (20.0, 4.0))
