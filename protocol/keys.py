@@ -16,6 +16,7 @@ from .messages import (
     Award,
     AwardAck,
     Bid,
+    BtBlackboard,
     BtStatus,
     BtTree,
     BtTreeRequest,
@@ -28,6 +29,7 @@ from .messages import (
     MapRequest,
     Message,
     OccupancyGrid,
+    PlannedPath,
     RegistrationReply,
     RobotInfo,
     RobotRegistration,
@@ -87,6 +89,8 @@ PROGRESS = Topic("progress", TaskProgress, ("robot",), subject="station")
 ROBOT_INFO = Topic("info", RobotInfo, ("robot",))
 BT_STATUS = Topic("bt_status", BtStatus, ("robot",))
 BT_TREE = Topic("bt_tree", BtTreeRequest, ("robot",), reply=BtTree)
+BT_BLACKBOARD = Topic("bt_blackboard", BtBlackboard, ("robot",))
+PATH = Topic("path", PlannedPath, ("robot",))
 DOCK_REQUEST = Topic("dock_request", DockRequest, ("robot",), subject="station")
 TRANSFER = Topic("transfer", TaskTransfer, ("robot",), subject="robot")
 TRANSFER_ACK = Topic("transfer_ack", TransferAck, ("robot",), subject="robot")

@@ -5,12 +5,14 @@ Schema export iterate over it.
 """
 
 from .auction import AuctionAnnouncement, Award, AwardAck, Bid, BidKind, Evaluation, TaskTransfer, TransferAck
-from .bt import BtNode, BtStatus, BtTree, BtTreeRequest, NodeStatus
+from .bt import BB_MAX_ENTRIES, BbValue, BtBlackboard, BtNode, BtStatus, BtTree, BtTreeRequest, NodeStatus
 from .common import SCHEMA_MAJOR, SCHEMA_MINOR, ErrorReply, Message, Point, Pose, Twist
 from .robot import (
+    PATH_MAX_POINTS,
     Collisions,
     HelpCall,
     HelpReason,
+    PlannedPath,
     RangeScan,
     RegistrationReply,
     RobotInfo,
@@ -89,6 +91,8 @@ MESSAGES: tuple[type[Message], ...] = (
     BtStatus,
     BtTreeRequest,
     ErrorReply,
+    PlannedPath,
+    BtBlackboard,
 )
 
 __all__ = [name for name in dir() if not name.startswith("_")]

@@ -55,3 +55,36 @@ class BtTreeRequest(Message, kw_only=True):
     """Ask a robot's tree queryable for its tree."""
 
     with_xml: bool = True
+
+
+#: A blackboard key as a monitor sees it (a subtree's scope prefixes its keys with ``<subtree>/``).
+BbKey = Annotated[str, msgspec.Meta(max_length=64)]
+#: One JSON-safe blackboard value: a finite number, a short string, a bool or nothing.
+BbScalar = (
+    bool
+    | Annotated[int, msgspec.Meta(ge=-(2**53), le=2**53)]
+    | Annotated[float, msgspec.Meta(ge=-1e12, le=1e12)]
+    | Annotated[str, msgspec.Meta(max_length=200)]
+    | None
+)
+#: A value, or a short list of values.
+BbValue = BbScalar | Annotated[list[BbScalar], msgspec.Meta(max_length=16)]
+#: At most this many entries in one message.
+BB_MAX_ENTRIES = 64
+
+
+class BtBlackboard(Message, kw_only=True):
+    """What changed on a robot's blackboard since its last message (``entries`` set, ``removed`` gone).
+
+    With ``full`` it is a keyframe: ``entries`` is the whole blackboard (up to ``BB_MAX_ENTRIES``) and
+    ``removed`` is empty. Values are JSON-safe: other types travel as their (shortened) text.
+    """
+
+    robot: Id
+    tick: Count
+    t: SimTime
+    entries: Annotated[dict[BbKey, BbValue], msgspec.Meta(max_length=BB_MAX_ENTRIES)] = {}
+    removed: Annotated[list[BbKey], msgspec.Meta(max_length=BB_MAX_ENTRIES)] = []
+    full: bool = False
+    #: Entries left out because the blackboard holds more than ``BB_MAX_ENTRIES``.
+    truncated: Count = 0

@@ -11,7 +11,21 @@ from typing import Annotated
 
 import msgspec
 
-from .common import Capability, Count, Distance, Finite, Id, Message, Percent, Pose, SimTime, TaskId, Twist
+from .common import (
+    Capability,
+    Count,
+    Distance,
+    Finite,
+    Id,
+    Message,
+    Metres,
+    Percent,
+    Point,
+    Pose,
+    SimTime,
+    TaskId,
+    Twist,
+)
 
 
 class Collisions(msgspec.Struct, kw_only=True):
@@ -126,3 +140,21 @@ class RobotInfo(Message, kw_only=True):
     t: SimTime = 0.0
     #: Inputs the robot refused since it started, by "<topic>: <reason>" (malformed, impersonation, ...).
     rejected: Annotated[dict[str, Count], msgspec.Meta(max_length=256)] = {}
+
+
+#: At most this many waypoints in one ``PlannedPath``.
+PATH_MAX_POINTS = 512
+
+
+class PlannedPath(Message, kw_only=True):
+    """The path a robot is driving now, sent when its plan changes (a new goal, a replan, a stop).
+
+    ``points`` is compact: ``[x0, y0, x1, y1, ...]`` in metres, from where the plan started to ``goal``.
+    No points means the robot is not driving anywhere. ``seq`` rises with every plan of the robot.
+    """
+
+    robot: Id
+    seq: Count
+    t: SimTime
+    goal: Point | None = None
+    points: Annotated[list[Metres], msgspec.Meta(max_length=2 * PATH_MAX_POINTS)] = []
