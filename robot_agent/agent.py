@@ -3,10 +3,11 @@ and publishes.
 
 Per world clock step: read this step's ``RobotState`` into the platform, tick the tree (its leaves
 call the bidder, executor, transfer, recharger and help signal), answer what the tree did not
-negotiate, send the velocity command, publish the tree's status changes and, in lockstep, ``StepDone``
-after everything else of the step. Zenoh callbacks only enqueue; every decision reads simulated time
-from the world's ``Clock``. Malformed messages are logged, counted and dropped by the inbox; a message
-that breaks a handler is logged and counted too, and the robot carries on.
+negotiate, send the velocity command, publish the tree's status changes (and, when they changed, the
+planned path and the blackboard) and, in lockstep, ``StepDone`` after everything else of the step.
+Zenoh callbacks only enqueue; every decision reads simulated time from the world's ``Clock``. Malformed
+messages are logged, counted and dropped by the inbox; a message that breaks a handler is logged and
+counted too, and the robot carries on.
 """
 
 from __future__ import annotations
@@ -24,9 +25,12 @@ from protocol import keys
 from protocol.keys import WORLD_ID
 from protocol.lockstep import StepGate
 from protocol.messages import (
+    PATH_MAX_POINTS,
     BtTreeRequest,
     ClockMode,
     HelpReason,
+    PlannedPath,
+    Point,
     Pose,
     RobotInfo,
     RobotRegistration,
@@ -37,7 +41,7 @@ from protocol.transport import Envelope, LivelinessChange, Node, TransportSettin
 from . import leaves, memory, trees
 from .bidder import Bidder
 from .bt.builder import load_tree
-from .bt.observers import bt_status_message, bt_tree_message
+from .bt.observers import BlackboardMonitor, bt_status_message, bt_tree_message
 from .driver import Driver, DriveStep
 from .executor import Executor
 from .help import HelpSignal
@@ -81,6 +85,11 @@ class RobotConfig:
     #: How often the CID checks (CanContinue, CanReturn) are re-evaluated, simulated seconds.
     check_period_s: float = 1.0
     info_period_s: float = 2.0
+    #: The planned path is sent on every change and again this often (simulated s) for late monitors.
+    plan_period_s: float = 5.0
+    #: Blackboard changes are sent at most this often; every entry again each keyframe (simulated s).
+    blackboard_period_s: float = 0.5
+    blackboard_keyframe_s: float = 10.0
     #: A RobotState older than this fails Perception.
     stale_s: float = 2.0
     #: Wanting to move without getting 0.5 m anywhere for this long means the robot cannot move.
@@ -162,6 +171,11 @@ class RobotAgent:
         self._info_last: tuple | None = None
         self._clock_wall = 0.0
         self._bids_trimmed = 0
+        self._plan_sent: int | None = None
+        self._plan_at = -math.inf
+        self.bb_monitor = BlackboardMonitor(
+            config.id, period_s=config.blackboard_period_s, keyframe_s=config.blackboard_keyframe_s
+        )
 
     # Start-up ----------------------------------------------------------------------------------------
     def start(self) -> None:
@@ -294,6 +308,7 @@ class RobotAgent:
         self.tick_no += 1
         self.cmd, self.why = (0.0, 0.0), None
         self._watch_motion()
+        self._write_blackboard()
         self.tree.tick()
         self.bidder.flush(self._busy_reason(), helping=self.help.reason is not None)
         if self.recharger.active and self.recharger.last_tick != self.tick_no:
@@ -302,6 +317,8 @@ class RobotAgent:
         self.cmd_last = self._clamped(self.cmd)
         self.platform.send_velocity(*self.cmd_last)
         self._publish_info()
+        self._publish_plan()
+        self._publish_blackboard()
         self.transferred = False
         if self.tick_no % 100 == 0 or self.bidder.bids_sent != self._bids_trimmed:
             self._bids_trimmed = self.bidder.bids_sent
@@ -448,6 +465,9 @@ class RobotAgent:
         if cached is None or cached[0] != key or self.now - cached[1] >= self.cfg.check_period_s:
             cached = (key, self.now, compute())
             self._checks[name] = cached
+            fb = getattr(cached[2], "final_battery", None)
+            if fb is not None:  # the CID's predicted final battery, for monitors (CanContinue.FB)
+                self.tree.blackboard[f"Can{name.capitalize()}.FB"] = round(fb, 1)
         return cached[2]
 
     def _can_reach_goal(self):
@@ -524,3 +544,38 @@ class RobotAgent:
                          committed_task=state[0], cid_rows=state[1], cid_trained_at=state[2], t=self.now,
                          rejected=dict(refused))  # fmt: skip
         self.node.publish(keys.ROBOT_INFO, info)
+
+    def _write_blackboard(self) -> None:
+        """What the leaves read this tick, on the root blackboard: monitors show it, ports may read it."""
+        bb, st, a = self.tree.blackboard, self.platform.state, self.assignment
+        if st is not None:
+            bb["pose"] = [round(st.pose.x, 2), round(st.pose.y, 2), round(st.pose.theta, 2)]
+            bb["battery"] = round(st.battery_pct, 1)
+            bb["docked"] = st.docked
+        bb["task"] = a.task_id if a else None
+        body = a.task.body if a is not None and a.task is not None else []
+        i = next((k for k, sub in enumerate(body) if not sub.done), None)
+        bb["subtask"] = f"{i + 1}/{len(body)} {type(body[i]).__name__}" if i is not None else None
+        bb["carrying"] = self.carrying
+        goal = self.driver.goal
+        bb["goal"] = [round(goal[0], 2), round(goal[1], 2)] if goal is not None else None
+        bb["help"] = self.help.reason.value if self.help.reason is not None else None
+
+    def _publish_blackboard(self) -> None:
+        msg = self.bb_monitor.message(self.tree)
+        if msg is not None:
+            self.node.publish(keys.BT_BLACKBOARD, msg)
+
+    def _publish_plan(self) -> None:
+        """The path being driven: on every change of plan, and every ``plan_period_s`` for late monitors."""
+        seq = self.driver.plan_seq
+        if seq == self._plan_sent and self.now - self._plan_at < self.cfg.plan_period_s:
+            return
+        self._plan_sent, self._plan_at = seq, self.now
+        path = self.driver.waypoints()
+        if len(path) > PATH_MAX_POINTS:  # the planner smooths to a few points; never send more than fits
+            path = path[: PATH_MAX_POINTS - 1] + path[-1:]
+        goal = self.driver.goal
+        msg = PlannedPath(robot=self.id, seq=seq, t=self.now, goal=Point(x=goal[0], y=goal[1]) if goal else None,
+                          points=[round(float(c), 2) for p in path for c in p])  # fmt: skip
+        self.node.publish(keys.PATH, msg)

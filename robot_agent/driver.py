@@ -55,6 +55,8 @@ class Driver:
         self.tracker = Tracker(small_m=limits.small_blob_m)
         #: Simulated time of the next plan attempt after a failed one.
         self._retry_at = -math.inf
+        #: Rises whenever the path being followed changes (a plan, a replan, a stop): what monitors watch.
+        self.plan_seq = 0
 
     def on_map(self, pose: Pose, points: np.ndarray) -> np.ndarray:
         """Which scan points (robot frame) lie on the static map (within two cells of a wall or the edge)."""
@@ -86,10 +88,18 @@ class Driver:
         if self.goal is not None and math.dist(goal, self.goal) < 1e-6 and tol == self.tolerance:
             return
         self.goal, self.tolerance = goal, tol
+        if self.follower is not None:
+            self.plan_seq += 1
         self.follower, self.failures, self._retry_at = None, 0, -math.inf
 
     def stop(self) -> None:
+        if self.goal is not None or self.follower is not None:
+            self.plan_seq += 1
         self.goal, self.follower = None, None
+
+    def waypoints(self) -> list[Point]:
+        """The path being followed now, from where it was planned to the goal ([] when none)."""
+        return list(self.follower.path) if self.follower is not None else []
 
     def remaining(self, pose: Pose, goal: Point) -> tuple[float, int] | None:
         """Length and segment count of the rest of the current path, if it leads to ``goal``.
@@ -120,6 +130,7 @@ class Driver:
         self.failures = 0
         limits = dataclasses.replace(self.limits, goal_tolerance=self.tolerance)
         self.follower = PathFollower(list(plan.waypoints), limits, tracker=self.tracker)
+        self.plan_seq += 1
         return True
 
     def _block_near(self, pose: Pose, scan: RangeScan) -> None:
@@ -150,6 +161,7 @@ class Driver:
             log.info("replanning to (%.2f, %.2f) from (%.2f, %.2f)", *self.goal, pose.x, pose.y)
             if not self._plan(pose, scan, t):
                 self.follower = None
+                self.plan_seq += 1
                 return self._failed()
             return DriveStep()
         return DriveStep(result.v, result.w)

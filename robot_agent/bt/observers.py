@@ -3,12 +3,18 @@
 An observer is any callable ``observer(tree, changes)``; ``changes`` is a list of ``(node id, status)``
 whose status differs from the previous tick's snapshot (nodes a tick did not reach count as IDLE).
 A tree with no observer never builds snapshots, so observing costs nothing when nobody observes.
+
+``BlackboardMonitor`` is not a per-tick observer: its owner asks it for a ``BtBlackboard`` message when
+it wants one, and it answers with what changed (throttled in the tree's clock, values made JSON-safe).
 """
 
 from __future__ import annotations
 
 import logging
+import math
+import numbers
 from collections import defaultdict
+from typing import Any
 
 from .status import NAMES
 from .tree import Tree
@@ -87,3 +93,85 @@ def bt_tree_message(robot: str, tree: Tree, xml: str = ""):
 
     nodes = [BtNode(id=i, parent=p, type=t, name=n) for i, p, t, n in tree.node_table()]
     return BtTree(robot=robot, xml=xml, nodes=nodes)
+
+
+# ---- the blackboard, as a monitor sees it --------------------------------------------------------------
+#: Limits of a monitor's copy: longer strings and lists are cut, keys shortened, entries capped.
+BB_STR_MAX = 200
+BB_LIST_MAX = 16
+BB_KEY_MAX = 64
+_INT_MAX = 2**53
+
+
+def _safe_scalar(value: Any) -> Any:
+    """A number, bool, None or short string for ``value``: what JSON and ``BtBlackboard`` can carry."""
+    if value is None or isinstance(value, bool):
+        return value
+    if isinstance(value, numbers.Integral):
+        value = int(value)
+        return value if -_INT_MAX <= value <= _INT_MAX else str(value)
+    if isinstance(value, numbers.Real):
+        value = float(value)
+        if not math.isfinite(value) or abs(value) > 1e12:
+            return "NaN" if math.isnan(value) else ("Infinity" if value > 0 else "-Infinity")
+        return round(value, 4)
+    text = value if isinstance(value, str) else str(value)
+    return text if len(text) <= BB_STR_MAX else text[: BB_STR_MAX - 1] + "…"
+
+
+def json_safe(value: Any) -> Any:
+    """``value`` made JSON-safe for a monitor: scalars as they are, short lists of scalars, others as text."""
+    if isinstance(value, list | tuple):
+        return [_safe_scalar(v) for v in value[:BB_LIST_MAX]]  # a nested list becomes its text
+    return _safe_scalar(value)
+
+
+def blackboard_items(tree: Tree) -> dict[str, Any]:
+    """Every scope's entries: the root's by their names, a subtree's as ``<SubTree label>/<key>``."""
+    out = {str(k)[:BB_KEY_MAX]: v for k, v in tree.blackboard.local_items().items()}
+    for node in tree.nodes:
+        scope = getattr(node, "scope", None)
+        if scope is not None:
+            prefix = tree.label_of(node)
+            for k, v in scope.local_items().items():
+                out[f"{prefix}/{k}"[:BB_KEY_MAX]] = v
+    return out
+
+
+class BlackboardMonitor:
+    """Turns a tree's blackboard into ``BtBlackboard`` messages: changes only, throttled in the tree's
+    (simulated) time, and a keyframe now and then so a monitor that joins late sees every entry."""
+
+    def __init__(self, robot: str, *, period_s: float = 0.5, keyframe_s: float = 10.0, max_entries: int = 64):
+        self.robot = robot
+        self.period_s = period_s
+        self.keyframe_s = keyframe_s
+        self.max_entries = max_entries
+        self._sent: dict[str, Any] = {}
+        self._next_at = -math.inf
+        self._keyframe_at = -math.inf
+
+    def message(self, tree: Tree):
+        """The message for this tick, or None (not due yet, or nothing changed)."""
+        from protocol.messages.bt import BtBlackboard
+
+        now = float(tree.clock())
+        if now < self._next_at:
+            return None
+        self._next_at = now + self.period_s
+        items = blackboard_items(tree)
+        keys = sorted(items)
+        truncated = max(0, len(keys) - self.max_entries)
+        snap = {k: json_safe(items[k]) for k in keys[: self.max_entries]}
+        full = now >= self._keyframe_at
+        if full:
+            self._keyframe_at = now + self.keyframe_s
+            entries, removed = snap, []
+        else:
+            entries = {k: v for k, v in snap.items() if k not in self._sent or self._sent[k] != v}
+            removed = [k for k in self._sent if k not in snap]
+            if not entries and not removed:
+                return None
+        self._sent = snap
+        return BtBlackboard(robot=self.robot, tick=tree.tick_count, t=now, entries=entries, removed=removed,
+                            full=full, truncated=truncated)  # fmt: skip

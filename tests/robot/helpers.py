@@ -20,10 +20,12 @@ from protocol.messages import (
     Award,
     AwardAck,
     Bid,
+    BtBlackboard,
     BtStatus,
     Clock,
     GoTo,
     HelpCall,
+    PlannedPath,
     Point,
     RobotInfo,
     StepDone,
@@ -47,6 +49,8 @@ class Heard:
     infos: list[RobotInfo] = field(default_factory=list)
     announces: list[tuple[str, AuctionAnnouncement]] = field(default_factory=list)
     bt: list[BtStatus] = field(default_factory=list)
+    paths: list[PlannedPath] = field(default_factory=list)
+    blackboards: list[BtBlackboard] = field(default_factory=list)
 
 
 class ScriptedStation:
@@ -67,6 +71,8 @@ class ScriptedStation:
                 k.any_speaker(keys.ROBOT_INFO),
                 k.any_speaker(keys.ANNOUNCE, role="robot"),
                 k.any_speaker(keys.BT_STATUS),
+                k.any_speaker(keys.PATH),
+                k.any_speaker(keys.BT_BLACKBOARD),
             ]
         )
         self.heard = Heard()
@@ -108,6 +114,10 @@ class ScriptedStation:
                 h.announces.append((item.parts.speaker, m))
             elif isinstance(m, BtStatus):
                 h.bt.append(m)
+            elif isinstance(m, PlannedPath):
+                h.paths.append(m)
+            elif isinstance(m, BtBlackboard):
+                h.blackboards.append(m)
         if self.pace and self.clock is not None and self.clock.step > self.done_step:
             self.done_step = self.clock.step
             self.node.publish(keys.STEP_DONE, StepDone(participant=self.id, role="station", step=self.done_step))
