@@ -7,7 +7,8 @@ the bridge feeds it, the web app reads it.
 
 Sections: ``clock``, ``map`` (the occupancy grid, base64), ``world`` (robots, obstacles, stations now),
 ``robots`` (the robots table), ``tasks``, ``help`` (help calls and world alerts), ``bt`` (live node
-statuses per robot), ``trees`` (which robots' trees are loaded), ``stations``, ``meta``.
+statuses per robot), ``trees`` (which robots' trees are loaded), ``stations``, ``meta``, ``paths`` (each
+robot's planned path) and ``blackboard`` (each robot's blackboard entries).
 """
 
 from __future__ import annotations
@@ -24,12 +25,14 @@ from protocol.messages import (
     AuctionAnnouncement,
     Award,
     Bid,
+    BtBlackboard,
     BtStatus,
     BtTree,
     Clock,
     HelpCall,
     HelpList,
     OccupancyGrid,
+    PlannedPath,
     RobotInfo,
     RobotState,
     StationInfo,
@@ -42,7 +45,9 @@ from protocol.messages import (
 )
 from protocol.transport import Envelope, LivelinessChange
 
-SECTIONS = ("clock", "map", "world", "robots", "tasks", "help", "bt", "trees", "stations", "meta")
+SECTIONS = (
+    "clock", "map", "world", "robots", "tasks", "help", "bt", "trees", "stations", "meta", "paths", "blackboard",
+)  # fmt: skip
 #: World events that are alerts on the map and in the alerts table.
 ALERT_EVENTS = ("collision", "battery_empty", "rejected")
 MAX_ALERTS = 50
@@ -179,6 +184,10 @@ class FleetState:
         self.alerts: collections.deque[dict[str, Any]] = collections.deque(maxlen=MAX_ALERTS)
         self.bt: dict[str, dict[str, Any]] = {}
         self.trees: dict[str, BtTree] = {}
+        #: Per robot: the path it drives now (``points`` flat, as the robot sends them).
+        self.paths: dict[str, dict[str, Any]] = {}
+        #: Per robot: its blackboard entries, folded from BtBlackboard changes and keyframes.
+        self.blackboards: dict[str, dict[str, Any]] = {}
         self.history: collections.deque[dict[str, Any]] = collections.deque(maxlen=HISTORY_FRAMES)
         self._next_frame_t = 0.0
         self.received = 0
@@ -242,6 +251,8 @@ class FleetState:
         if change.role == "robot":
             self.robot(change.id).alive = change.alive
             self.touch("robots")
+            if not change.alive and self.paths.pop(change.id, None) is not None:
+                self.touch("paths")  # a robot gone drives nowhere
         elif change.role == "station":
             self.station_alive[change.id] = change.alive
             self.touch("stations")
@@ -507,6 +518,35 @@ class FleetState:
         entry.update(tick=msg.tick, t=msg.t, root=int(msg.root))
         self.touch("bt")
 
+    def _on_path(self, msg: PlannedPath, env: Envelope) -> None:
+        """A robot's new plan (or the same one again for late listeners); no points: it drives nowhere."""
+        old = self.paths.get(msg.robot)
+        if old is not None and msg.t < old["t"] and msg.seq <= old["seq"]:
+            return  # an older message overtaken by a newer one
+        if old is not None and old["seq"] == msg.seq and old["t"] <= msg.t and len(old["points"]) == len(msg.points):
+            old["t"] = msg.t  # the periodic repeat of the plan already shown: no redraw
+            return
+        self.paths[msg.robot] = {
+            "seq": msg.seq,
+            "t": msg.t,
+            "goal": [round(msg.goal.x, 3), round(msg.goal.y, 3)] if msg.goal else None,
+            "points": [round(c, 3) for c in msg.points[: 2 * (len(msg.points) // 2)]],
+        }
+        self.touch("paths")
+
+    def _on_blackboard(self, msg: BtBlackboard, env: Envelope) -> None:
+        """Fold changes into the robot's entries; until a keyframe (``full``) they are marked partial."""
+        entry = self.blackboards.get(msg.robot)
+        if entry is None or msg.full or msg.tick < entry["tick"]:
+            # a keyframe, the first message heard, or a restarted robot: earlier entries mean nothing now
+            entry = self.blackboards[msg.robot] = {"tick": 0, "t": 0.0, "entries": {}, "partial": not msg.full}
+        entries = entry["entries"]
+        for key in msg.removed:
+            entries.pop(key, None)
+        entries.update(msg.entries)
+        entry.update(tick=msg.tick, t=msg.t, truncated=msg.truncated)
+        self.touch("blackboard")
+
     def set_tree(self, tree: BtTree) -> None:
         """A robot's BT_TREE answer."""
         self.trees[tree.robot] = tree
@@ -527,6 +567,8 @@ class FleetState:
         TaskProgress: _on_progress,
         TaskTransfer: _on_transfer,
         BtStatus: _on_bt_status,
+        PlannedPath: _on_path,
+        BtBlackboard: _on_blackboard,
     }
 
     def apply_reply(self, msg: Any) -> None:
@@ -582,6 +624,12 @@ class FleetState:
 
     def _section_trees(self) -> Any:
         return {rid: {"nodes": len(tree.nodes), "has_xml": bool(tree.xml)} for rid, tree in sorted(self.trees.items())}
+
+    def _section_paths(self) -> Any:
+        return self.paths
+
+    def _section_blackboard(self) -> Any:
+        return self.blackboards
 
     def _section_stations(self) -> Any:
         ids = sorted(set(self.station_info) | set(self.station_alive) | {s["id"] for s in self.stations_static})

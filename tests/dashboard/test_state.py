@@ -9,6 +9,7 @@ from protocol.keys import Keys
 from protocol.messages import (
     Award,
     Bid,
+    BtBlackboard,
     BtStatus,
     Clock,
     Evaluation,
@@ -16,6 +17,8 @@ from protocol.messages import (
     HelpList,
     HelpRecord,
     NodeStatus,
+    PlannedPath,
+    Point,
     Pose,
     RobotInfo,
     RobotState,
@@ -42,6 +45,8 @@ def env(msg, role: str, speaker: str) -> Envelope:
         Award: keys.AWARD,
         RobotInfo: keys.ROBOT_INFO,
         WorldEvent: keys.WORLD_EVENT,
+        PlannedPath: keys.PATH,
+        BtBlackboard: keys.BT_BLACKBOARD,
     }[type(msg)]
     subject = "x" if topic.subject else None
     key = KEYS.key(topic, speaker, subject, role)
@@ -152,3 +157,42 @@ def test_messages_it_does_not_show_are_counted_not_raised():
     key = KEYS.key(__import__("protocol").keys.STEP_DONE, "r3")
     s.apply(Envelope(key, KEYS.parse(key), StepDone(participant="r3", step=1)))
     assert s.full()["meta"]["dropped"] == {"StepDone": 1}
+
+
+def test_planned_paths_follow_the_robots_plans_and_go_with_the_robot():
+    s = FleetState("f")
+    plan = PlannedPath(robot="r1", seq=3, t=1.0, goal=Point(x=9, y=4), points=[1.0, 2.0, 5.0, 2.0, 9.0, 4.0])
+    s.apply(env(plan, "robot", "r1"))
+    path = s.full()["paths"]["r1"]
+    assert path == {"seq": 3, "t": 1.0, "goal": [9.0, 4.0], "points": [1.0, 2.0, 5.0, 2.0, 9.0, 4.0]}
+    version = s.versions["paths"]
+    s.apply(env(PlannedPath(robot="r1", seq=3, t=6.0, goal=Point(x=9, y=4), points=plan.points), "robot", "r1"))
+    assert s.versions["paths"] == version, "the periodic repeat of the same plan is no change"
+    s.apply(env(PlannedPath(robot="r1", seq=2, t=0.5, points=[0.0, 0.0, 1.0, 1.0]), "robot", "r1"))
+    assert s.full()["paths"]["r1"]["seq"] == 3, "an older plan arriving late does not replace the newer"
+    s.apply(env(PlannedPath(robot="r1", seq=4, t=7.0), "robot", "r1"))
+    assert s.full()["paths"]["r1"]["points"] == [] and s.versions["paths"] > version  # stopped
+    s.apply(env(plan, "robot", "r2"))
+    s.apply(LivelinessChange("k", "robot", "r2", False))
+    assert "r2" not in s.full()["paths"]
+
+
+def test_blackboard_changes_fold_into_entries_and_keyframes_reset_them():
+    s = FleetState("f")
+    key = BtBlackboard(robot="r1", tick=1, t=0.0, entries={"battery": 99.5, "task": None, "pose": [1.0, 2.0, 0.0]},
+                       full=True)  # fmt: skip
+    s.apply(env(key, "robot", "r1"))
+    s.apply(env(BtBlackboard(robot="r1", tick=6, t=0.5, entries={"task": "s1-0001"}, removed=["pose"]), "robot", "r1"))
+    bb = json.loads(s.section_json("blackboard"))["r1"]
+    assert bb["entries"] == {"battery": 99.5, "task": "s1-0001"} and bb["partial"] is False and bb["tick"] == 6
+    # joined mid-run: only the changes, marked partial, until the robot's next keyframe
+    late = FleetState("f")
+    late.apply(env(BtBlackboard(robot="r1", tick=30, t=3.0, entries={"battery": 97.0}), "robot", "r1"))
+    assert late.full()["blackboard"]["r1"]["partial"] is True
+    late.apply(env(BtBlackboard(robot="r1", tick=200, t=10.0, entries={"docked": True}, full=True), "robot", "r1"))
+    assert late.full()["blackboard"]["r1"] == {
+        "tick": 200, "t": 10.0, "entries": {"docked": True}, "partial": False, "truncated": 0,
+    }  # fmt: skip
+    # a restarted robot (its tick starts again) does not keep the old entries
+    late.apply(env(BtBlackboard(robot="r1", tick=2, t=11.0, entries={"battery": 50.0}), "robot", "r1"))
+    assert late.full()["blackboard"]["r1"]["entries"] == {"battery": 50.0}
