@@ -5,7 +5,6 @@ from __future__ import annotations
 import pytest
 
 from robot_agent.bt import RUNNING
-from tests.dashboard.conftest import screenshot
 from tests.dashboard.peers import TreeRobot
 
 pytestmark = pytest.mark.e2e
@@ -50,8 +49,9 @@ def test_running_branch_is_green(page, dashboard, router_endpoint, fleet):
         assert page.get_attribute(f'#robot-tree line[data-link-to="{idle_id}"]', "stroke") == "#000000"
         # the three CallHelp leaves are twins in robot.xml: two dashed twin links join them
         assert page.locator("#robot-tree .twin-link").count() == 2
-        assert "does not publish its blackboard" in page.inner_text("#robot-blackboard")
-        screenshot(page, "dashboard-robot.png")
+        # this robot publishes no BtBlackboard: the view says so (test_robot_live.py shows a real one)
+        assert page.inner_text("#robot-blackboard-note") == "no blackboard heard from r1 yet"
+        assert page.locator("#robot-blackboard tbody tr").count() == 0
         # the tree follows the robot: its action finishes and the next one runs
         robot.leaves["ExecuteTask"] = 2
         robot.leaves["NotifyFinish"] = RUNNING

@@ -1,10 +1,19 @@
 // The fleet view: the map drawn from the world's occupancy grid, stations and docks, dynamic obstacles,
-// robots with heading, battery and state, task start and goal markers, help calls and alerts, a time
-// slider over the dashboard's recorded history, and the robots / tasks / help tables.
+// robots (each in its own colour) with heading, battery and state, each robot's planned path in its
+// colour, task start and goal markers, help calls and alerts, a time slider over the dashboard's recorded
+// history, and the robots / tasks / help tables.
 
 import { svg } from "./btdraw.js";
 
 const fmt = (v, d = 1) => (v === null || v === undefined ? "–" : typeof v === "number" ? v.toFixed(d) : String(v));
+// One colour per robot, the same on every page and run: r1 the first, r2 the second, ...; other ids by hash.
+const PALETTE = ["#4e79a7", "#f28e2b", "#59a14f", "#b07aa1", "#76b7b2", "#edc948", "#9c755f", "#ff9da7", "#17becf", "#8c564b"];
+export function robotColour(id) {
+  const m = /(\d+)$/.exec(id);
+  let n = m ? Number(m[1]) - 1 : 0;
+  if (!m) for (const c of id) n = (n * 31 + c.charCodeAt(0)) >>> 0;
+  return PALETTE[((n % PALETTE.length) + PALETTE.length) % PALETTE.length];
+}
 const esc = s => String(s ?? "").replace(/[&<>"]/g, c => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" })[c]);
 
 export class FleetView {
@@ -13,7 +22,7 @@ export class FleetView {
     this.onSelectRobot = onSelectRobot;
     this.el = document.getElementById("map");
     this.layers = {};
-    for (const name of ["grid", "stations", "tasks", "obstacles", "alerts", "robots", "help"]) {
+    for (const name of ["grid", "stations", "tasks", "paths", "obstacles", "alerts", "robots", "help"]) {
       this.layers[name] = svg("g", { class: `layer-${name}` }, this.el);
     }
     this.bounds = null;
@@ -113,7 +122,7 @@ export class FleetView {
       }, robots);
       const body = svg("g", { transform: `rotate(${deg})` }, g);
       const rad = 0.8 * s;
-      svg("circle", { r: rad, class: "body" }, body);
+      svg("circle", { r: rad, class: "body", style: `fill: ${robotColour(id)}` }, body);
       svg("path", { d: `M ${rad * 1.5} 0 L ${rad * 0.3} ${-rad * 0.55} L ${rad * 0.3} ${rad * 0.55} Z`, class: "heading" }, body);
       const battery = p.battery ?? row.battery;
       if (battery !== undefined && battery !== null) {
@@ -127,6 +136,29 @@ export class FleetView {
       g.addEventListener("click", () => this.onSelectRobot(id));
     }
     this.el.dataset.robots = String(Object.keys(frame.robots || {}).length);
+  }
+
+  // Each robot's planned path (its PlannedPath), from where it was planned to the goal, in the robot's
+  // colour. Only live: the recorded history has no paths.
+  drawPaths() {
+    const layer = this.layers.paths;
+    layer.replaceChildren();
+    if (!this.bounds || !this.live) return;
+    const s = this.scale || 1;
+    for (const [id, p] of Object.entries(this.store.paths || {})) {
+      const pts = p.points || [];
+      if (pts.length < 4) continue;
+      const xy = [];
+      for (let i = 0; i + 1 < pts.length; i += 2) xy.push(`${pts[i]},${this.Y(pts[i + 1])}`);
+      const colour = robotColour(id);
+      const g = svg("g", { class: `path${id === this.selected ? " sel" : ""}`, "data-robot": id, "data-seq": p.seq,
+                            "data-points": String(pts.length / 2), "data-goal": p.goal ? p.goal.join(",") : "" }, layer);
+      svg("polyline", { points: xy.join(" "), class: "path-line", stroke: colour, "stroke-width": 0.12 * s }, g);
+      const n = pts.length;
+      svg("circle", { cx: pts[n - 2], cy: this.Y(pts[n - 1]), r: 0.3 * s, class: "path-goal", stroke: colour,
+                      "stroke-width": 0.1 * s }, g);
+    }
+    this.el.dataset.paths = String(layer.childElementCount);
   }
 
   drawTasks() {
@@ -167,6 +199,7 @@ export class FleetView {
   setLive(on) {
     this.live = on;
     document.getElementById("live").classList.toggle("on", on);
+    this.drawPaths();
     if (on) this.redrawLive();
   }
 
@@ -212,7 +245,7 @@ export class FleetView {
       const bar = r.battery === null ? "–" :
         `<span class="bar${pct < 20 ? " low" : ""}"><i style="width:${pct}%"></i></span>${fmt(r.battery, 0)} %`;
       return `<tr data-robot="${esc(r.id)}" class="${r.id === this.selected ? "sel" : ""}${r.help ? " alert" : ""}">
-        <td>${esc(r.id)}</td><td class="state-${esc(r.state)}">${esc(r.state)}</td><td>${bar}</td>
+        <td><span class="swatch" style="background:${robotColour(r.id)}"></span>${esc(r.id)}</td><td class="state-${esc(r.state)}">${esc(r.state)}</td><td>${bar}</td>
         <td>${esc(r.task ?? "–")}</td><td>${fmt(r.distance, 1)} m</td>
         <td>${esc(r.last_bid ?? "–")}${r.last_bid_task ? ` <span class="muted">${esc(r.last_bid_task)}</span>` : ""}</td>
         <td>${esc(r.cid_rows ?? "–")}</td><td>${r.cid_trained_at === null ? "–" : fmt(r.cid_trained_at, 0) + " s"}</td></tr>`;
@@ -248,7 +281,7 @@ export class FleetView {
   update(changed) {
     if (changed.has("map") && this.store.map) {
       this.drawMap(this.store.map);
-      changed.add("tasks"); changed.add("help"); changed.add("world");
+      changed.add("tasks"); changed.add("help"); changed.add("world"); changed.add("paths");
     }
     if (changed.has("world")) {
       if (!this.store.map && this.layers.stations.childElementCount === 0) { this.ensureBounds(); this.drawStations(); }
@@ -257,12 +290,14 @@ export class FleetView {
     if (changed.has("clock")) this.updateSlider();
     if (changed.has("robots")) { this.drawRobotsTable(); this.redrawLive(); }
     if (changed.has("tasks")) { this.drawTasks(); this.drawTasksTable(); }
+    if (changed.has("paths")) this.drawPaths();
     if (changed.has("help")) { this.drawHelp(); this.drawHelpTable(); }
   }
 
   select(id) {
     this.selected = id;
     this.drawRobotsTable();
+    this.drawPaths();
     this.redrawLive();
   }
 }

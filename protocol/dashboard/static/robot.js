@@ -1,10 +1,14 @@
 // The robot view: the robot's live behavior tree (its BT_TREE answer, drawn with the tidy layout and
-// coloured by its BT_STATUS changes), what it publishes about itself, and the CID's prediction error on
-// every finished task (actual minus predicted dT and dB, from the robot's TaskProgress reports).
+// coloured by its BT_STATUS changes), its blackboard (key and value, from its BT_BLACKBOARD changes), and
+// the CID's prediction error on every finished task (actual minus predicted dT and dB, from the robot's
+// TaskProgress reports).
 
 import { COLOURS, RUNNING, drawLink, drawNode, drawTwinLink, kindOf, kindsFromXml, svg, sizeOf, viewOf } from "./btdraw.js";
 import { Runtime } from "./btsim.js";
 import { extent, tidyLayout } from "./tidy.js";
+
+const esc = s => String(s ?? "").replace(/[&<>"]/g, c => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" })[c]);
+const shown = v => (v === null || v === undefined ? "–" : Array.isArray(v) ? `[${v.map(shown).join(", ")}]` : String(v));
 
 // Twin groups by runtime node id: the served XML, parsed by the studio API and built like the runtime
 // builds it (depth-first, subtrees expanded), gives each node id its _twin attribute.
@@ -135,12 +139,7 @@ export class RobotView {
 
   drawSide() {
     const id = this.robot;
-    const row = (this.store.robots || {})[id] || {};
-    const bb = document.getElementById("robot-blackboard");
-    bb.innerHTML = `The robot does not publish its blackboard: no btfleet message carries it yet.<br>` +
-      `What it does publish: battery ${row.battery ?? "–"} %, task ${row.task ?? "–"}, ` +
-      `CID rows ${row.cid_rows ?? "–"}, last retraining ${row.cid_trained_at ?? "–"} s, ` +
-      `capabilities ${(row.capabilities || []).join(", ") || "–"}.`;
+    this.drawBlackboard();
     const points = ((this.store.meta || {}).prediction_errors || {})[id] || [];
     const plot = document.getElementById("robot-cid");
     plot.replaceChildren();
@@ -167,10 +166,32 @@ export class RobotView {
     svg("text", { x: 2, y: H - 4 }, plot).textContent = lo.toFixed(2);
   }
 
+  drawBlackboard() {
+    const id = this.robot;
+    const bb = ((this.store.blackboard || {})[id]) || null;
+    const body = document.querySelector("#robot-blackboard tbody");
+    const note = document.getElementById("robot-blackboard-note");
+    const table = document.getElementById("robot-blackboard");
+    table.dataset.robot = id || "";
+    if (!bb) {
+      body.replaceChildren();
+      note.textContent = id ? `no blackboard heard from ${id} yet` : "";
+      return;
+    }
+    const keys = Object.keys(bb.entries).sort();
+    body.innerHTML = keys.map(k => `<tr data-key="${esc(k)}"><td class="key">${esc(k)}</td>` +
+      `<td class="val">${esc(shown(bb.entries[k]))}</td></tr>`).join("");
+    note.textContent = `${keys.length} entries at t = ${bb.t.toFixed(1)} s (tick ${bb.tick})` +
+      (bb.truncated ? ` · ${bb.truncated} more not sent` : "") +
+      (bb.partial ? " · partial: joined mid-run, waiting for the robot's next keyframe" : "");
+    table.dataset.tick = String(bb.tick);
+  }
+
   update(changed) {
     if (changed.has("robots")) this.updateRobots();
     if (changed.has("trees") && this.robot && !this.tree && (this.store.trees || {})[this.robot]) this.fetchTree(false);
     if (changed.has("bt") && this.layout) this.drawTree();
     if (changed.has("meta")) this.drawSide();
+    else if (changed.has("blackboard")) this.drawBlackboard();
   }
 }
