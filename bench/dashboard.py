@@ -1,8 +1,10 @@
 """How much fleet traffic the dashboard's state absorbs, and what one pushed frame costs.
 
 Folds RobotState messages of N robots (as the world sends them, decoded) into a FleetState and times
-``apply``; then times building the JSON of the sections a browser frame carries (world, robots, bt)
-for N robots with a 16-node tree each. Prints a table, then one JSON line.
+``apply``; then times building the JSON of the sections a browser frame carries (world, robots, bt,
+paths, blackboard) for N robots with a 16-node tree, an 8-point path and a 12-entry blackboard each (all
+changed in every frame: the worst case). Last, the robot's side: one ``BlackboardMonitor.message`` on
+the shipped tree with the agent's entries. Prints a table, then one JSON line.
 Run: /work/main/.venv/bin/python bench/dashboard.py
 """
 
@@ -19,7 +21,7 @@ from protocol import keys
 from protocol.codec import decode, encode
 from protocol.dashboard.state import FleetState
 from protocol.keys import Keys
-from protocol.messages import BtStatus, NodeStatus, Pose, RobotState
+from protocol.messages import BtBlackboard, BtStatus, NodeStatus, PlannedPath, Point, Pose, RobotState
 from protocol.transport import Envelope
 
 
@@ -37,6 +39,33 @@ def envelopes(n_robots: int, steps: int) -> list[Envelope]:
     return out
 
 
+FRAME = ("world", "robots", "bt", "paths", "blackboard")
+#: What a robot's blackboard holds while it drives a task (robot_agent.agent._write_blackboard).
+BOARD = {"pose": [12.34, 5.67, -1.57], "battery": 87.5, "docked": False, "task": "s1-0007", "subtask": "2/2 GoTo",
+         "carrying": None, "goal": [20.0, 4.0], "help": None, "CanContinue.FB": 71.2, "CanReturn.FB": 80.1,
+         "lag": 0.0, "note": "x" * 40}  # fmt: skip
+
+
+def monitor_us(reps: int = 2000) -> float:
+    """Microseconds per BlackboardMonitor.message on the shipped tree, an entry changed each time."""
+    from robot_agent import trees
+    from robot_agent.bt import ManualClock
+    from robot_agent.bt.builder import load_tree, stub_leaves
+    from robot_agent.bt.observers import BlackboardMonitor
+
+    clock = ManualClock()
+    tree = load_tree(trees.path("robot"), leaf_factory=stub_leaves, clock=clock)
+    for key, value in BOARD.items():
+        tree.blackboard[key] = value
+    mon = BlackboardMonitor("r1", period_s=0.0)
+    t0 = time.perf_counter()
+    for i in range(reps):
+        tree.blackboard["pose"] = [i * 0.01, 5.67, -1.57]
+        clock.advance(0.5)
+        mon.message(tree)
+    return (time.perf_counter() - t0) / reps * 1e6
+
+
 def main() -> None:
     rows = []
     for n in (5, 20, 50):
@@ -51,22 +80,30 @@ def main() -> None:
             key = k.key(keys.BT_STATUS, f"r{r}")
             changes = [(i, NodeStatus.SUCCESS) for i in range(16)]
             state.apply(Envelope(key, k.parse(key), BtStatus(robot=f"r{r}", tick=1, t=0, root=2, changes=changes)))
+            key = k.key(keys.PATH, f"r{r}")
+            path = PlannedPath(robot=f"r{r}", seq=1, t=0, goal=Point(x=20, y=4), points=[float(i) for i in range(16)])
+            state.apply(Envelope(key, k.parse(key), path))
+            key = k.key(keys.BT_BLACKBOARD, f"r{r}")
+            state.apply(Envelope(key, k.parse(key), BtBlackboard(robot=f"r{r}", tick=1, t=0, entries=BOARD, full=True)))
         reps = 200
         t0 = time.perf_counter()
         size = 0
         for _ in range(reps):
-            state.touch("world", "robots", "bt")
-            size = sum(len(state.section_json(s)) for s in ("world", "robots", "bt"))
+            state.touch(*FRAME)
+            size = sum(len(state.section_json(s)) for s in FRAME)
         frame_ms = (time.perf_counter() - t0) / reps * 1e3
         rows.append({"robots": n, "apply_us_per_msg": round(apply_us, 2), "frame_ms": round(frame_ms, 3),
                      "frame_kb": round(size / 1024, 1)})  # fmt: skip
     print(f"{'robots':>7} {'apply us/msg':>13} {'frame ms':>9} {'frame KiB':>10}")
     for r in rows:
         print(f"{r['robots']:>7} {r['apply_us_per_msg']:>13} {r['frame_ms']:>9} {r['frame_kb']:>10}")
+    robot_us = monitor_us()
+    print(f"robot side: one BlackboardMonitor.message {robot_us:.1f} us")
     last = rows[-1]
     # messages per second one core can fold, and frames per second it can build, at 50 robots
     print(json.dumps({"robots": last["robots"], "msgs_per_s": round(1e6 / last["apply_us_per_msg"]),
-                      "frame_ms": last["frame_ms"], "frame_kb": last["frame_kb"]}))  # fmt: skip
+                      "frame_ms": last["frame_ms"], "frame_kb": last["frame_kb"],
+                      "bb_monitor_us": round(robot_us, 1)}))  # fmt: skip
 
 
 if __name__ == "__main__":

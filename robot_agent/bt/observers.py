@@ -105,7 +105,12 @@ _INT_MAX = 2**53
 
 def _safe_scalar(value: Any) -> Any:
     """A number, bool, None or short string for ``value``: what JSON and ``BtBlackboard`` can carry."""
-    if value is None or isinstance(value, bool):
+    kind = type(value)
+    if kind is str and len(value) <= BB_STR_MAX:  # the common cases first: ABC checks cost microseconds
+        return value
+    if kind is float and math.isfinite(value) and abs(value) <= 1e12:
+        return round(value, 4)
+    if value is None or kind is bool:
         return value
     if isinstance(value, numbers.Integral):
         value = int(value)
@@ -126,15 +131,17 @@ def json_safe(value: Any) -> Any:
     return _safe_scalar(value)
 
 
-def blackboard_items(tree: Tree) -> dict[str, Any]:
+def subtree_scopes(tree: Tree) -> list[tuple[str, Any]]:
+    """(SubTree label, its blackboard scope) for every SubTree node of ``tree``."""
+    return [(tree.label_of(n), n.scope) for n in tree.nodes if getattr(n, "scope", None) is not None]
+
+
+def blackboard_items(tree: Tree, scopes: list[tuple[str, Any]] | None = None) -> dict[str, Any]:
     """Every scope's entries: the root's by their names, a subtree's as ``<SubTree label>/<key>``."""
     out = {str(k)[:BB_KEY_MAX]: v for k, v in tree.blackboard.local_items().items()}
-    for node in tree.nodes:
-        scope = getattr(node, "scope", None)
-        if scope is not None:
-            prefix = tree.label_of(node)
-            for k, v in scope.local_items().items():
-                out[f"{prefix}/{k}"[:BB_KEY_MAX]] = v
+    for prefix, scope in subtree_scopes(tree) if scopes is None else scopes:
+        for k, v in scope.local_items().items():
+            out[f"{prefix}/{k}"[:BB_KEY_MAX]] = v
     return out
 
 
@@ -150,6 +157,7 @@ class BlackboardMonitor:
         self._sent: dict[str, Any] = {}
         self._next_at = -math.inf
         self._keyframe_at = -math.inf
+        self._scopes: tuple[Tree, list] | None = None  # a tree's SubTree scopes, found once
 
     def message(self, tree: Tree):
         """The message for this tick, or None (not due yet, or nothing changed)."""
@@ -159,7 +167,9 @@ class BlackboardMonitor:
         if now < self._next_at:
             return None
         self._next_at = now + self.period_s
-        items = blackboard_items(tree)
+        if self._scopes is None or self._scopes[0] is not tree:
+            self._scopes = (tree, subtree_scopes(tree))
+        items = blackboard_items(tree, self._scopes[1])
         keys = sorted(items)
         truncated = max(0, len(keys) - self.max_entries)
         snap = {k: json_safe(items[k]) for k in keys[: self.max_entries]}
