@@ -66,6 +66,16 @@ def monitor_us(reps: int = 2000) -> float:
     return (time.perf_counter() - t0) / reps * 1e6
 
 
+def frame_cost(state: FleetState, sections: tuple[str, ...], reps: int = 200) -> tuple[float, int]:
+    """Milliseconds to build the JSON of ``sections`` once all of them changed, and its size in bytes."""
+    t0 = time.perf_counter()
+    size = 0
+    for _ in range(reps):
+        state.touch(*sections)
+        size = sum(len(state.section_json(s)) for s in sections)
+    return (time.perf_counter() - t0) / reps * 1e3, size
+
+
 def main() -> None:
     rows = []
     for n in (5, 20, 50):
@@ -85,18 +95,13 @@ def main() -> None:
             state.apply(Envelope(key, k.parse(key), path))
             key = k.key(keys.BT_BLACKBOARD, f"r{r}")
             state.apply(Envelope(key, k.parse(key), BtBlackboard(robot=f"r{r}", tick=1, t=0, entries=BOARD, full=True)))
-        reps = 200
-        t0 = time.perf_counter()
-        size = 0
-        for _ in range(reps):
-            state.touch(*FRAME)
-            size = sum(len(state.section_json(s)) for s in FRAME)
-        frame_ms = (time.perf_counter() - t0) / reps * 1e3
+        base_ms, _ = frame_cost(state, FRAME[:3])
+        frame_ms, size = frame_cost(state, FRAME)
         rows.append({"robots": n, "apply_us_per_msg": round(apply_us, 2), "frame_ms": round(frame_ms, 3),
-                     "frame_kb": round(size / 1024, 1)})  # fmt: skip
-    print(f"{'robots':>7} {'apply us/msg':>13} {'frame ms':>9} {'frame KiB':>10}")
+                     "base_ms": round(base_ms, 3), "frame_kb": round(size / 1024, 1)})  # fmt: skip
+    print(f"{'robots':>7} {'apply us/msg':>13} {'frame ms':>9} {'w/o paths+bb':>13} {'frame KiB':>10}")
     for r in rows:
-        print(f"{r['robots']:>7} {r['apply_us_per_msg']:>13} {r['frame_ms']:>9} {r['frame_kb']:>10}")
+        print(f"{r['robots']:>7} {r['apply_us_per_msg']:>13} {r['frame_ms']:>9} {r['base_ms']:>13} {r['frame_kb']:>10}")
     robot_us = monitor_us()
     print(f"robot side: one BlackboardMonitor.message {robot_us:.1f} us")
     last = rows[-1]

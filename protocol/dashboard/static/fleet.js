@@ -153,7 +153,7 @@ export class FleetView {
       const colour = robotColour(id);
       const g = svg("g", { class: `path${id === this.selected ? " sel" : ""}`, "data-robot": id, "data-seq": p.seq,
                             "data-points": String(pts.length / 2), "data-goal": p.goal ? p.goal.join(",") : "" }, layer);
-      svg("polyline", { points: xy.join(" "), class: "path-line", stroke: colour, "stroke-width": 0.12 * s }, g);
+      svg("polyline", { points: xy.join(" "), class: "path-line", stroke: colour, "stroke-width": 0.2 * s }, g);
       const n = pts.length;
       svg("circle", { cx: pts[n - 2], cy: this.Y(pts[n - 1]), r: 0.3 * s, class: "path-goal", stroke: colour,
                       "stroke-width": 0.1 * s }, g);
