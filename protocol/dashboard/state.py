@@ -528,7 +528,7 @@ class FleetState:
             return
         self.paths[msg.robot] = {
             "seq": msg.seq,
-            "t": msg.t,
+            "t": round(msg.t, 3),
             "goal": [round(msg.goal.x, 3), round(msg.goal.y, 3)] if msg.goal else None,
             "points": [round(c, 3) for c in msg.points[: 2 * (len(msg.points) // 2)]],
         }
@@ -544,7 +544,7 @@ class FleetState:
         for key in msg.removed:
             entries.pop(key, None)
         entries.update(msg.entries)
-        entry.update(tick=msg.tick, t=msg.t, truncated=msg.truncated)
+        entry.update(tick=msg.tick, t=round(msg.t, 3), truncated=msg.truncated)
         self.touch("blackboard")
 
     def set_tree(self, tree: BtTree) -> None:
