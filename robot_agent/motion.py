@@ -85,7 +85,8 @@ def carrot(
         d = math.dist((x, y), p)
         if d <= best_d + 1e-9:
             best, proj, best_d = j, p, d
-    left, j, at = lookahead, best, proj
+    # Off the path (pushed aside), rejoin it at a shallow angle rather than head-on at what pushed it.
+    left, j, at = lookahead + 2.0 * best_d, best, proj
     while True:
         step = math.dist(at, path[j])
         if step >= left or j == n - 1:
