@@ -89,6 +89,8 @@ class RobotConfig:
     retrain_min_rows: int = 20
     retrain_epochs: int = 100
     seed: int = 0
+    #: A directory the robots of a run share their distance fields through (planning/fields.py).
+    field_cache: str | None = None
     connect_timeout_s: float = 20.0
     extra: dict = field(default_factory=dict)
 
@@ -173,7 +175,8 @@ class RobotAgent:
         grid = self.platform.static_map()
         log.debug("RSS %.1f MB with the map", memory.rss_mb())
         self.map_stations = list(grid.stations)
-        self.planner = Planner.from_occupancy_grid(grid, robot_radius=cfg.radius, margin=0.1)
+        self.planner = Planner.from_occupancy_grid(grid, robot_radius=cfg.radius, margin=0.1,
+                                                   field_dir=cfg.field_cache)  # fmt: skip
         self.planner.warm()
         memory.trim()
         log.debug("RSS %.1f MB with the planner", memory.rss_mb())

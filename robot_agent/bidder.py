@@ -55,7 +55,11 @@ class Bidder:
     # NegotiateTask -----------------------------------------------------------------------------------
     def negotiate(self) -> int:
         """Bid on what was announced, take the first acceptable award. Always SUCCESS (seed 3.2.1)."""
-        for ann, _role in self._take_announcements():
+        anns = self._take_announcements()
+        self.agent.cid.prefetch(
+            [(a.task.start.x, a.task.start.y) for a, _role in anns if a.auction_id not in self.answered]
+        )
+        for ann, _role in anns:
             self._answer(ann, None)
         for award in self._take_awards():
             self._decide(award, None)

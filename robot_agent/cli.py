@@ -84,6 +84,14 @@ def robot(
         float, typer.Option("--stuck-after", help="No 0.5 m of progress for this long: call help.", min=1)
     ] = 30.0,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the robot's random choices (CID training).")] = 0,
+    field_cache: Annotated[
+        str | None,
+        typer.Option(
+            "--field-cache",
+            envvar="BTFLEET_FIELD_CACHE",
+            help="Directory the robots of a run share planning distance fields through (btfleet run sets one).",
+        ),
+    ] = None,
     lease_ms: Annotated[int | None, typer.Option("--lease-ms", help="Zenoh transport lease (ms).")] = None,
     fleet: options.Fleet = "default",
     connect: options.Connect = None,
@@ -137,6 +145,7 @@ def robot(
         check_period_s=check_period,
         stuck_s=stuck_s,
         seed=seed,
+        field_cache=field_cache or None,
     )
     try:
         agent = RobotAgent(config, options.transport_settings(connect, listen, mode, lease_ms))

@@ -109,7 +109,11 @@ class Driver:
         self.planner.clear_dynamic()
         if scan is not None:
             self._block_near(pose, scan)
-        plan = self.planner.plan(start, self.goal, dynamic=True)
+        # The static path read off a distance field (shared with the bids' estimates) when what the
+        # scan blocked does not touch it; else an exact search around the blocks.
+        plan = self.planner.estimate(start, self.goal)
+        if plan is not None and not self.planner.path_clear(plan.waypoints, dynamic=True):
+            plan = self.planner.plan(start, self.goal, dynamic=True)
         if plan is None and scan is not None:
             self.planner.clear_dynamic()
             plan = self.planner.plan(start, self.goal, dynamic=False)

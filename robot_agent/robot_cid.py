@@ -112,6 +112,10 @@ class RobotCID:
             capabilities=self.capabilities,
         )
 
+    def prefetch(self, targets: list[Point]) -> None:
+        """Ready the distance fields of these bid targets (task starts) before bidding on them."""
+        self.planner.prefetch(targets)
+
     def route(self, points: list[Point], first_leg: tuple[float, int] | None = None) -> tuple[float, int] | None:
         """Length and segment count of the static path through ``points``, or None if a stretch is blocked.
 
@@ -132,7 +136,7 @@ class RobotCID:
         key = (round(a[0], 2), round(a[1], 2), round(b[0], 2), round(b[1], 2))
         if cache and key in self._legs:
             return self._legs[key]
-        plan = self.planner.plan(a, b, dynamic=False)
+        plan = self.planner.estimate(a, b)
         leg = None if plan is None else (plan.d, plan.np)
         if cache:
             if len(self._legs) >= 256:
@@ -212,7 +216,8 @@ class RobotCID:
 
 
 class _StaticPlans:
-    """The planner, with static (``dynamic=False``) plans remembered by their exact end points (LRU)."""
+    """The planner, with static (``dynamic=False``) plans read off distance fields (``Planner.estimate``)
+    and remembered by their exact end points (LRU)."""
 
     def __init__(self, planner, size: int = 64) -> None:
         self.planner, self.size = planner, size
@@ -225,7 +230,7 @@ class _StaticPlans:
         if key in self._plans:
             self._plans[key] = self._plans.pop(key)  # most recently used last
             return self._plans[key]
-        plan = self.planner.plan(start, goal, dynamic=False)
+        plan = self.planner.estimate(start, goal)
         if len(self._plans) >= self.size:
             self._plans.pop(next(iter(self._plans)))
         self._plans[key] = plan

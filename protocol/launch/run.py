@@ -20,8 +20,10 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import socket
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -178,6 +180,8 @@ class Runner:
             "PYTHONUNBUFFERED": "1",
         }
         self.env.pop("BTFLEET_LISTEN", None)
+        #: The robots share their planning distance fields here (robot_agent/planning/fields.py); removed at the end.
+        self._field_dir: str | None = None
         self.sups: dict[str, Supervisor] = {}
         self.node: Node | None = None
         self.obs: Observer | None = None
@@ -590,6 +594,9 @@ class Runner:
         error: str | None = None
         code = 0
         metrics = None
+        if "BTFLEET_FIELD_CACHE" not in self.env:
+            self._field_dir = tempfile.mkdtemp(prefix=f"btfleet-fields-{self.fleet}-")
+            self.env["BTFLEET_FIELD_CACHE"] = self._field_dir
         try:
             try:
                 self._setup()
@@ -605,6 +612,8 @@ class Runner:
             self.say(f"stopping: {self.ended}")
             metrics = self._stop_all()
         finally:
+            if self._field_dir is not None:
+                shutil.rmtree(self._field_dir, ignore_errors=True)
             if self.node is not None:
                 if self.obs is not None:
                     self.obs.pump()

@@ -3,7 +3,8 @@
 ``Planner.plan`` answers the three questions the robot asks of a path: where to drive
 (``waypoints``), and the CID inputs ``np`` (number of path segments) and ``d`` (path length, m).
 Static distance fields to the stations are cached, so the bid's third leg (goal to the nearest
-station) is a lookup plus a walk down the field.
+station) is a lookup plus a walk down the field. ``Planner.estimate`` answers the other static legs
+(bids, continue/return) the same way, from fields by target cell (``fields.FieldCache``).
 """
 
 from __future__ import annotations
@@ -17,9 +18,10 @@ import numpy as np
 
 from protocol.messages import OccupancyGrid, RangeScan
 
+from .fields import FieldCache
 from .grid import GridMap
 from .inflate import disk_offsets, inflate
-from .search import SearchGrid
+from .search import SQRT2, SearchGrid
 from .smooth import segment_clear, string_pull
 
 Point = tuple[float, float]
@@ -59,7 +61,8 @@ class Planner:
     3 cm ROS map is planned on a 0.1 m grid; coarsening marks a cell blocked if any part of it is).
     Cells within ``robot_radius + margin`` of an obstacle are blocked. A start or goal that falls
     in the inflated band (a robot parked near a wall, a dock) is snapped to the nearest free
-    cell within ``snap_radius`` metres.
+    cell within ``snap_radius`` metres. ``field_dir`` is a directory the robots of a run share
+    their distance fields through (``fields.py``); ``field_keep`` fields stay in memory.
     """
 
     def __init__(
@@ -72,6 +75,8 @@ class Planner:
         stations: Mapping[str, Point] | None = None,
         snap_radius: float = 1.0,
         focus: float = 0.6,
+        field_dir: str | None = None,
+        field_keep: int = 32,
     ) -> None:
         if robot_radius < 0 or margin < 0:
             raise ValueError(f"robot_radius and margin must be >= 0, got {robot_radius} and {margin}")
@@ -87,6 +92,7 @@ class Planner:
         self._static = SearchGrid(~self.static_blocked)
         self._dynamic: SearchGrid | None = None
         self._fields: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        self.field_cache = FieldCache(self._static, field_dir, keep=field_keep)
 
     @classmethod
     def from_occupancy_grid(cls, msg: OccupancyGrid, **kwargs) -> Planner:
@@ -113,6 +119,37 @@ class Planner:
         length, cells = found
         return self._smooth(search, start, goal, cells, length)
 
+    def estimate(self, start: Point, goal: Point) -> Plan | None:
+        """The static plan (as ``plan(..., dynamic=False)``), read off a distance field.
+
+        The field of the goal's cell, else the start's (walked from the goal and reversed), else a new
+        one for the goal: a task start's field then serves every robot position and the task leg too.
+        The grid length is the optimal one; on ties the path may differ from the search's.
+        """
+        search = self._static
+        s = self._snap(search, start)
+        g = self._snap(search, goal)
+        if s is None or g is None:
+            return None
+        cache = self.field_cache
+        field, reverse = cache.peek(g), False
+        if field is None and (field := cache.peek(s)) is not None:
+            reverse = True
+        if field is None:
+            field = cache.get(g)
+        head = g if reverse else s
+        if not field.reaches(search.index(*head)):
+            return None
+        cells = search.path_from_field(field.moves, head)
+        if reverse:
+            cells.reverse()
+        return self._smooth(search, start, goal, cells, _grid_length(cells))
+
+    def prefetch(self, points: Iterable[Point]) -> None:
+        """Make the fields ``estimate`` will want for these targets ready (shared out over the fleet)."""
+        cells = [self._snap(self._static, p) for p in points]
+        self.field_cache.prefetch(c for c in cells if c is not None)
+
     def nearest_station(self, point: Point) -> StationPlan | None:
         """Path from ``point`` to the station nearest by path length (static map), or None."""
         search = self._static
@@ -136,6 +173,7 @@ class Planner:
 
     def warm(self) -> None:
         """Compute the station distance fields now (about 0.1 s each) instead of at the first bid."""
+        self.prefetch(self.stations.values())
         for sid in self.stations:
             self._field(sid)
 
@@ -247,7 +285,13 @@ class Planner:
             cell = self._snap(self._static, self.stations[sid])
             if cell is None:
                 return None
-            dist, parent = self._static.distance_field(cell)
             # float32 is plenty to rank stations; the path itself follows the exact parents.
-            self._fields[sid] = (dist.astype(np.float32), parent)
+            f = self.field_cache.get(cell, with_dist=True)
+            self._fields[sid] = (f.dist, f.moves)
         return self._fields[sid]
+
+
+def _grid_length(cells: list[tuple[int, int]]) -> float:
+    """Length in cells of a path of 8-connected cells."""
+    diagonal = sum(1 for (r0, c0), (r1, c1) in itertools.pairwise(cells) if r0 != r1 and c0 != c1)
+    return (len(cells) - 1 - diagonal) + SQRT2 * diagonal

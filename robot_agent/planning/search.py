@@ -198,41 +198,88 @@ class SearchGrid:
         """Distances (cells) from ``source`` to every cell, and each cell's move towards its parent.
 
         Both are flat arrays over the padded grid (``path_from_field`` walks the moves); unreachable
-        cells read inf and -1.
+        cells read inf and -1. Of the parents that tie, a cell keeps the one whose direction is closest
+        to the straight line towards the source, so a walk down the field hugs the line of sight and
+        smooths into as few, as short segments as a search's path does.
         """
         n = self.n
-        sc = _Scratch.get(n)
-        dist, settled = sc.dist[:n], sc.settled[:n]
-        dist.fill(np.inf)
-        moves = np.full(n, -1, dtype=np.int8)
+        dist = np.full(n, np.inf)
         if not self.is_free(*source):
-            return dist.copy(), moves
-        settled.fill(False)
-        move_of = np.arange(8, dtype=np.int8)
+            return dist, np.full(n, -1, dtype=np.int8)
         s = self.index(*source)
+        self._sweep(s, dist)
+        return dist, self._parent_moves(s, dist)
+
+    def _sweep(self, s: int, dist: np.ndarray) -> None:
+        """Bucket Dijkstra from flat index ``s`` into ``dist``.
+
+        Bucket k holds the cells whose distance lies in [k, k+1): all final once bucket k comes up,
+        since every step costs at least 1. Expanding bucket k only fills buckets k+1 and k+2 (steps
+        cost at most sqrt 2), and every entry of a cell lands in one bucket, so nothing is stale.
+        """
+        tag = _Scratch.get(self.n).tag
+        offsets, costs, okbits, bit = self.offsets, self.costs, self.okbits, self._bit
         dist[s] = 0.0
-        open_ = np.array([s], dtype=np.int64)
+        buckets: dict[int, list[np.ndarray]] = {0: [np.array([s], dtype=np.int64)]}
         band = 0
-        while open_.size:
-            sel = dist[open_] < band + 1
-            cur = open_[sel]
-            open_ = open_[~sel]
-            cur = cur[~settled[cur]]
-            if cur.size:
-                cur = _last_of_each(cur, sc)
-                settled[cur] = True
-                nb = cur[:, None] + self.offsets
-                cost = dist[cur][:, None] + self.costs
-                keep = self.ok(cur) & (cost < dist[nb])
-                nb, cost = nb[keep], cost[keep]
-                if nb.size:
-                    move = np.broadcast_to(move_of, keep.shape)[keep]  # the move that reached nb
-                    np.minimum.at(dist, nb, cost)
-                    won = dist[nb] == cost
-                    moves[nb[won]] = move[won]
-                    open_ = np.concatenate([open_, nb])
+        while buckets:
+            parts = buckets.pop(band, None)
             band += 1
-        return dist.copy(), moves
+            if parts is None:
+                continue
+            cur = parts[0] if len(parts) == 1 else np.concatenate(parts)
+            if cur.size > 1:  # a cell queued twice (two parents) is expanded once
+                ar = np.arange(cur.size, dtype=np.int32)
+                tag[cur] = ar
+                cur = cur[tag[cur] == ar]
+            nb = cur[:, None] + offsets
+            cost = dist[cur][:, None] + costs
+            keep = ((okbits[cur][:, None] & bit) != 0) & (cost < dist[nb])
+            nb, cost = nb[keep], cost[keep]
+            if nb.size:
+                np.minimum.at(dist, nb, cost)
+                won = dist[nb] == cost
+                nb, cost = nb[won], cost[won]
+                far = cost >= band + 1
+                for k, sel in ((band, ~far), (band + 1, far)):
+                    part = nb[sel]
+                    if part.size:
+                        buckets.setdefault(k, []).append(part)
+
+    def _parent_moves(self, s: int, dist: np.ndarray, rows: int = 64) -> np.ndarray:
+        """Each reached cell's move from its parent, choosing among tied parents the one best aligned
+        with the line from the source; one pass per move over ``rows`` grid rows at a time, so the
+        temporaries stay small."""
+        n, w = self.n, self.width
+        moves = np.full(n, -1, dtype=np.int8)
+        sr, sc = divmod(s, w)
+        cols = np.arange(w, dtype=np.float32) - sc
+        units = [(dr / math.hypot(dr, dc), dc / math.hypot(dr, dc)) for dr, dc in _MOVES]
+        for r0 in range(1, n // w - 1, rows):  # the padding rows are never reached
+            r1 = min(r0 + rows, n // w - 1)
+            lo, hi = r0 * w, r1 * w
+            vr = np.repeat(np.arange(r0, r1, dtype=np.float32) - sr, w)
+            vc = np.tile(cols, r1 - r0)
+            norm = np.hypot(vr, vc)
+            norm[norm == 0] = 1.0
+            vr /= norm
+            vc /= norm
+            here = dist[lo:hi]
+            best = np.full(hi - lo, np.inf, dtype=np.float32)
+            out = moves[lo:hi]
+            for k, off in enumerate(self.offsets.tolist()):
+                # cell i reached by move k comes from i - off, which must lie in the array
+                a, b = max(lo, off) - lo, min(hi, n + off) - lo
+                src = slice(lo + a - off, lo + b - off)
+                ok = (self.okbits[src] & self._bit[k]) != 0
+                with np.errstate(invalid="ignore"):  # inf - inf where neither is reached
+                    ok &= np.abs(dist[src] + self.costs[k] - here[a:b]) < 1e-9
+                turn = -(units[k][0] * vr[a:b] + units[k][1] * vc[a:b])
+                better = ok & (turn < best[a:b])
+                best[a:b][better] = turn[better]
+                out[a:b][better] = k
+        moves[s] = -1
+        return moves
 
     def path_from_field(self, moves: np.ndarray, cell: tuple[int, int]) -> list[tuple[int, int]]:
         """Cells from ``cell`` to the field's source, following the moves towards each parent."""
