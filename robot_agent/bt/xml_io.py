@@ -19,12 +19,29 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from xml.parsers import expat
-from xml.sax.saxutils import escape, quoteattr
 
 from .errors import Problem, TreeFileError
 from .node import ACTION, CONDITION, CONTROL, DECORATOR, SUBTREE
 from .ports import INOUT, INPUT, OUTPUT, Port, blackboard_key, type_from_cpp
 from .registry import KINDS, NodeModel, Registry, canonical_id
+
+
+# xml.sax.saxutils has these, but importing it pulls in urllib.request and http.client: a tenth of a
+# second of every robot's start-up. The same rules, here.
+def escape(text: str) -> str:
+    """``&``, ``<`` and ``>`` as entities (character data)."""
+    return text.replace("&", "&amp;").replace(">", "&gt;").replace("<", "&lt;")
+
+
+def quoteattr(text: str) -> str:
+    """An attribute value with its quotes, as ``xml.sax.saxutils.quoteattr`` writes it."""
+    text = escape(text).replace("\n", "&#10;").replace("\r", "&#13;").replace("\t", "&#9;")
+    if '"' not in text:
+        return f'"{text}"'
+    if "'" not in text:
+        return f"'{text}'"
+    return '"{}"'.format(text.replace('"', "&quot;"))
+
 
 EXPLICIT_TAGS = frozenset(KINDS)
 #: Deepest element nesting a tree file may have: deeper ones are absurd, and would exhaust the recursion of
