@@ -237,4 +237,13 @@ class _StaticPlans:
         return plan
 
     def nearest_station(self, point: Point):
-        return self.planner.nearest_station(point)
+        """The bid's third leg: the same for every round of a task, so remembered too (per station set)."""
+        key = ("station", *point, *self.planner.stations.items())
+        if key in self._plans:
+            self._plans[key] = self._plans.pop(key)
+            return self._plans[key]
+        home = self.planner.nearest_station(point)
+        if len(self._plans) >= self.size:
+            self._plans.pop(next(iter(self._plans)))
+        self._plans[key] = home
+        return home
