@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.btfleet-installed
 
-.PHONY: test demo lint format schemas bench clean
+.PHONY: test demo lint format schemas bench bytecode clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -13,12 +13,17 @@ $(STAMP): pyproject.toml constraints.txt
 	$(PY) -m pip install -q -c constraints.txt -e '.[dev]'
 	touch $(STAMP)
 
-test: $(STAMP)
+# An editable install leaves our modules uncompiled, and with PYTHONDONTWRITEBYTECODE set (as on the
+# shared machines) every robot process would compile them again at start-up: compile them once.
+bytecode: $(STAMP)
+	$(PY) -m compileall -q -j 0 protocol robot_agent station world_server cli.py
+
+test: $(STAMP) bytecode
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 	$(PY) -m pytest -q
 
-demo: $(STAMP)
+demo: $(STAMP) bytecode
 	$(PY) cli.py run --results runs/demo-$$(date +%Y%m%d-%H%M%S)  # paper, 3 robots, 2 stations, 2 tasks each, lockstep
 
 lint: $(STAMP)
@@ -32,7 +37,7 @@ format: $(STAMP)
 schemas: $(STAMP)
 	$(VENV)/bin/btfleet protocol schema --out protocol/schemas
 
-bench: $(STAMP)
+bench: $(STAMP) bytecode
 	for b in bench/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
 
 clean:
