@@ -179,7 +179,9 @@ class StationServer:
                         self.gate.hold(item)
                     else:
                         self._safely(self._handle, item)
-                self._flush()
+                # In lockstep StationInfo goes out with the step only: how queries (submissions) happen to
+                # batch between steps must not change what is published.
+                self._flush(info=self.clock is None or self.clock.mode != ClockMode.LOCKSTEP)
         finally:
             self.close()
 
@@ -412,8 +414,9 @@ class StationServer:
         for answer in answers:
             self.node.publish(keys.DOCK, answer, subject=answer.robot)
 
-    def _flush(self) -> None:
-        """Commit everything that changed, then publish what depends on it, in order."""
+    def _flush(self, info: bool = True) -> None:
+        """Commit everything that changed, then publish what depends on it, in order (and StationInfo
+        when ``info``)."""
         effects = self.auction.take()
         helps = self.help.take_dirty()
         if effects or helps:
@@ -436,7 +439,8 @@ class StationServer:
                 self.node.publish(keys.AWARD, fx.msg, subject=fx.msg.robot)
             elif isinstance(fx, Publish):
                 self.node.publish(keys.TASK_STATUS, fx.msg)
-        self._publish_info(t)
+        if info:
+            self._publish_info(t)
 
     def _publish_info(self, t: float) -> None:
         info = (self.docks.free, self.auction.queued(), sum(self.rejected().values()))
