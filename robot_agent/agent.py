@@ -30,6 +30,7 @@ from protocol.messages import (
     Pose,
     RobotInfo,
     RobotRegistration,
+    RobotResume,
     StepDone,
 )
 from protocol.transport import Envelope, LivelinessChange, Node, TransportSettings
@@ -42,7 +43,7 @@ from .driver import Driver, DriveStep
 from .executor import Executor
 from .help import HelpSignal
 from .motion import MotionLimits
-from .platform import ZenohWorldPlatform
+from .platform import PlatformError, ZenohWorldPlatform
 from .recharge import Recharger
 from .robot_cid import RobotCID
 from .transfer import Transfer
@@ -162,6 +163,8 @@ class RobotAgent:
         self._info_last: tuple | None = None
         self._clock_wall = 0.0
         self._bids_trimmed = 0
+        #: The epoch of a restarted world seen on the clock, until the robot has registered with it.
+        self._new_epoch: int | None = None
 
     # Start-up ----------------------------------------------------------------------------------------
     def start(self) -> None:
@@ -249,6 +252,8 @@ class RobotAgent:
                     self.gate.hold(item)
                 else:
                     self._dispatch(item)
+            if self._new_epoch is not None:
+                self._register_again()
             if self._step_ready():
                 self._release_inputs()
                 self.step()
@@ -343,7 +348,9 @@ class RobotAgent:
                 env.query.drop()
             return
         if topic is keys.CLOCK:
-            if self.clock is None or msg.step > self.clock.step:
+            if msg.epoch > max(self.platform.epoch, self._new_epoch or 0) and self.platform.epoch:
+                self._new_epoch = msg.epoch  # the world was restarted: register again before the next step
+            elif self.clock is None or msg.step > self.clock.step:
                 self.clock, self._clock_wall = msg, time.monotonic()
         elif topic is keys.ROBOT_STATE:
             if msg.robot == self.id:
@@ -369,6 +376,25 @@ class RobotAgent:
             self._station_info(msg)
         elif topic is keys.BT_TREE:
             self._serve_tree(env)
+
+    def _register_again(self) -> None:
+        """The world restarted (a higher ``Clock.epoch``): register with it again, where the body was, with
+        its battery, odometer and collisions, and the last step seen, so the new world resumes after it."""
+        st, c = self.platform.state, self.clock
+        resume = None
+        if st is not None and c is not None:
+            resume = RobotResume(epoch=self.platform.epoch, step=max(c.step, st.step), t=max(c.t, st.stamp),
+                                 pose=st.pose, battery_pct=st.battery_pct, odometer_m=st.odometer_m,
+                                 collisions=st.collisions)  # fmt: skip
+        old = self.platform.epoch
+        try:
+            spawn = self.platform.register_again(resume)
+        except PlatformError as exc:  # tried again on the next loop: the world is there, it sends clocks
+            log.warning("world restarted (epoch %d) but registering again failed: %s", self._new_epoch, exc)
+            return
+        self._new_epoch = None
+        log.warning("world restarted (epoch %d -> %d): registered again at (%.2f, %.2f) after step %d", old,
+                    self.platform.epoch, spawn.x, spawn.y, resume.step if resume else -1)  # fmt: skip
 
     def _station_info(self, info) -> None:
         """A station's pose and free docks; a station the map does not show becomes a return target too."""

@@ -12,6 +12,8 @@ import abc
 import math
 import time
 
+import msgspec
+
 from protocol import keys
 from protocol.messages import (
     ErrorReply,
@@ -21,6 +23,7 @@ from protocol.messages import (
     RangeScan,
     RegistrationReply,
     RobotRegistration,
+    RobotResume,
     RobotState,
     Twist,
     VelocityCommand,
@@ -75,6 +78,8 @@ class ZenohWorldPlatform(Platform):
         self._map: OccupancyGrid | None = None
         self._timeout = timeout
         self.spawn: Pose | None = None
+        #: The incarnation of the world this body lives in (``RegistrationReply.epoch``).
+        self.epoch = 0
 
     def connect(self) -> Pose:
         """Fetch the map, then register (in lockstep the world waits for a registered robot, so the slow
@@ -95,10 +100,16 @@ class ZenohWorldPlatform(Platform):
                 return answers
             time.sleep(0.05)
 
-    def _register(self, timeout: float) -> Pose:
-        answers = self._ask(keys.REGISTER, self.registration, timeout)
+    def register_again(self, resume: RobotResume | None) -> Pose:
+        """Register with a restarted world, asking it to respawn the body as it was (``resume``)."""
+        self.spawn = self._register(self._timeout, msgspec.structs.replace(self.registration, resume=resume))
+        return self.spawn
+
+    def _register(self, timeout: float, registration: RobotRegistration | None = None) -> Pose:
+        answers = self._ask(keys.REGISTER, registration or self.registration, timeout)
         for answer in answers:
             if isinstance(answer, RegistrationReply) and answer.accepted and answer.spawn is not None:
+                self.epoch = answer.epoch
                 return answer.spawn
             if isinstance(answer, RegistrationReply):
                 raise PlatformError(f"world refused robot {self.registration.robot}: {answer.error} {answer.field}")

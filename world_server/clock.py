@@ -47,6 +47,10 @@ class FreeClock:
             return 0.0
         return due - now
 
+    def rebase(self, step: int, now: float) -> None:
+        """Step ``step`` is due now (the world jumped its clock to resume a restarted fleet)."""
+        self.start, self.base_step = now, step
+
 
 @dataclass
 class Participant:

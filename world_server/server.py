@@ -21,6 +21,8 @@ import threading
 import time
 from dataclasses import dataclass
 
+import msgspec
+
 from protocol import keys
 from protocol.codec import to_jsonable
 from protocol.messages import (
@@ -33,6 +35,7 @@ from protocol.messages import (
     RegistrationReply,
     RobotBrief,
     RobotRegistration,
+    RobotResume,
     RobotState,
     Twist,
     WorldEvent,
@@ -61,6 +64,9 @@ class ServerOptions:
     expect: int = 0
     max_steps: int = 0
     duration: float = 0.0
+    #: This process's incarnation (``Clock.epoch``); 0 takes the wall clock in microseconds, so a
+    #: restarted world has a higher one. It identifies the process and is never a decision input.
+    epoch: int = 0
 
 
 class WorldServer:
@@ -79,6 +85,13 @@ class WorldServer:
         self._last_clock_wall = 0.0
         self._maps = {True: to_occupancy_grid(world.map, True), False: to_occupancy_grid(world.map, False)}
         self._declared: list = []
+        self.epoch = options.epoch or time.time_ns() // 1000
+        self.free: FreeClock | None = None
+        #: Robots registered without ``resume`` (a world that simulated one from scratch keeps its own time).
+        self._fresh = 0
+        #: Wall time the world took over a restarted fleet's time (docs/reliability.md, "World restart").
+        self._resumed_at: float | None = None
+        self._alive_robots: set[str] = set()
 
     # Zenoh set-up ------------------------------------------------------------------------------------------------
     def open(self) -> None:
@@ -111,7 +124,7 @@ class WorldServer:
     # Main loop ---------------------------------------------------------------------------------------------------
     def run(self, stop: threading.Event) -> WorldMetrics:
         opts, world = self.options, self.world
-        free = None if self.lockstep else FreeClock(world.dt, opts.speed, time.monotonic())
+        self.free = None if self.lockstep else FreeClock(world.dt, opts.speed, time.monotonic())
         self._publish_step_outputs([])
         print(
             f"world ready fleet={self.node.keys.fleet} map={world.map.name} "
@@ -119,8 +132,8 @@ class WorldServer:
             flush=True,
         )
         while not stop.is_set() and not self._finished():
-            if free is not None:
-                wait = free.wait(world.steps + 1, time.monotonic())
+            if self.free is not None:
+                wait = self.free.wait(world.steps + 1, time.monotonic())
                 if wait > 0:
                     self.node.inbox.wait(min(wait, 0.2))
                     self._handle(self.node.inbox.drain())
@@ -145,6 +158,8 @@ class WorldServer:
 
     def _lockstep_ready(self) -> bool:
         step, now = self.world.steps, time.monotonic()
+        if self._resumed_at is not None and not self.lockstep.quorum:
+            self._resumed_quorum(now)
         if self.lockstep.ready(step):
             return True
         for m in self.lockstep.evict_silent(step, now):
@@ -152,6 +167,16 @@ class WorldServer:
         if now - self._last_clock_wall > CLOCK_REPEAT_S:
             self._publish_clock()
         return False
+
+    def _resumed_quorum(self, now: float) -> None:
+        """A restarted world's ``--expect`` counts robots that may be gone: once resumed, it waits only for
+        the robots whose liveliness token is there to register again (at most ``timeout`` wall seconds)."""
+        missing = sorted(self._alive_robots - set(self.world.by_id))
+        if missing and now - self._resumed_at <= self.lockstep.timeout:
+            return
+        self.lockstep.quorum = True
+        log.info("lockstep: resuming at step %d%s", self.world.steps,
+                 f" without {', '.join(missing)} (not registered again)" if missing else "")  # fmt: skip
 
     def _advance(self) -> None:
         t0 = time.thread_time_ns()
@@ -178,7 +203,8 @@ class WorldServer:
         world = self.world
         mode = ClockMode.LOCKSTEP if self.lockstep else ClockMode.FREE
         speed = 1.0 if self.lockstep else self.options.speed
-        self.node.publish(keys.CLOCK, Clock(t=world.t, step=world.steps, dt=world.dt, mode=mode, speed=speed))
+        clock = Clock(t=world.t, step=world.steps, dt=world.dt, mode=mode, speed=speed, epoch=self.epoch)
+        self.node.publish(keys.CLOCK, clock)
         self._last_clock_wall = time.monotonic()
 
     def robot_state(self, i: int) -> RobotState:
@@ -302,6 +328,8 @@ class WorldServer:
             log.info("lockstep: %s %s joined by StepDone at step %d", role, speaker, self.world.steps)
 
     def _liveliness(self, change: LivelinessChange) -> None:
+        if change.role == "robot":
+            (self._alive_robots.add if change.alive else self._alive_robots.discard)(change.id)
         if self.lockstep is None:
             return
         if not change.alive and self.lockstep.leave(change.role, change.id):
@@ -326,22 +354,51 @@ class WorldServer:
         world = self.world
         robot = world.by_id.get(msg.robot)
         if robot is None:
+            resume = msg.resume if msg.resume is not None and msg.resume.epoch != self.epoch else None
             spec = RobotSpec(msg.robot, msg.radius_m, msg.mass_kg, msg.max_v, msg.max_w, msg.max_acc)
             pose = None if msg.spawn is None else (msg.spawn.x, msg.spawn.y, msg.spawn.theta)
+            battery = msg.initial_battery_pct
+            if resume is not None:
+                self._resume_time(msg.robot, resume)
+                at = resume.pose
+                pose = world.free_near((at.x, at.y, at.theta), msg.radius_m) or (at.x, at.y, at.theta)
+                battery = resume.battery_pct
             try:
-                robot = world.add_robot(
-                    spec, pose, msg.battery_capacity_wh, msg.battery_health, msg.initial_battery_pct
-                )
+                robot = world.add_robot(spec, pose, msg.battery_capacity_wh, msg.battery_health, battery)
             except ValueError as exc:
                 log.warning("registration of %s refused: %s", msg.robot, exc)
                 return RegistrationReply(robot=msg.robot, accepted=False, error=str(exc), field="spawn")
-            log.info("registered %s at (%.2f, %.2f)", msg.robot, *world.pose[robot.index, :2])
+            if resume is None:
+                self._fresh += 1
+            else:
+                world.odometer[robot.index] = resume.odometer_m
+                robot.collisions.update(msgspec.structs.asdict(resume.collisions))
+            log.info("registered %s at (%.2f, %.2f)%s", msg.robot, *world.pose[robot.index, :2],
+                     " (again, after a world restart)" if resume else "")  # fmt: skip
             self._event(WorldEventKind.REGISTERED, msg.robot, detail=f"radius {msg.radius_m:g} m, max_v {msg.max_v:g}")
         if self.lockstep is not None and self.lockstep.join("robot", msg.robot, *self._now()):
             self.node.publish(keys.ROBOT_STATE, self.robot_state(robot.index), subject=msg.robot)
             self._publish_clock()
         x, y, th = world.pose[robot.index]
-        return RegistrationReply(robot=msg.robot, accepted=True, spawn=Pose(x=float(x), y=float(y), theta=float(th)))
+        spawn = Pose(x=float(x), y=float(y), theta=float(th))
+        return RegistrationReply(robot=msg.robot, accepted=True, spawn=spawn, epoch=self.epoch)
+
+    def _resume_time(self, robot: str, resume: RobotResume) -> None:
+        """Take over a restarted fleet's time: step after the last one ``robot`` saw (only ever forward,
+        and never in a world that already simulates robots registered from scratch)."""
+        world = self.world
+        if self._fresh or resume.step + 1 <= world.steps:
+            return
+        if abs(resume.t - resume.step * world.dt) > world.dt:
+            log.warning("resume of %s: t=%g s at step %d does not match dt %g", robot, resume.t, resume.step, world.dt)
+        world.steps = resume.step + 1
+        log.warning("world restart: resuming at step %d (t=%.2f s) after %s's last step (epoch %d -> %d)",
+                    world.steps, world.t, robot, resume.epoch, self.epoch)  # fmt: skip
+        self._next_state_t = self._next_snapshot_t = 0.0
+        if self.free is not None:
+            self.free.rebase(world.steps, time.monotonic())
+        if self._resumed_at is None:
+            self._resumed_at = time.monotonic()
 
 
 def serve(world: World, settings: TransportSettings, fleet: str, options: ServerOptions) -> WorldMetrics:

@@ -200,6 +200,19 @@ class World:
             return False
         return self.space.point_query_nearest((x, y), radius + 0.05, _ANYTHING) is None
 
+    def free_near(self, pose: tuple[float, float, float], radius: float) -> tuple[float, float, float] | None:
+        """``pose`` if a body of ``radius`` fits there, else the nearest free point on rings up to 1 m away
+        (a robot respawned where it was may touch a wall or another robot)."""
+        x, y, th = pose
+        if self.is_free(x, y, radius):
+            return pose
+        for ring in np.arange(0.1, 1.01, 0.1):
+            for a in np.linspace(0.0, math.tau, 16, endpoint=False):
+                px, py = x + ring * math.cos(a), y + ring * math.sin(a)
+                if self.is_free(px, py, radius):
+                    return (float(px), float(py), th)
+        return None
+
     def spawn_pose(self, radius: float) -> tuple[float, float, float] | None:
         """The first free map spawn, else the first free station dock (facing its station), else a random point."""
         for x, y, th in self.map.spawns:

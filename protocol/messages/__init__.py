@@ -15,6 +15,7 @@ from .robot import (
     RegistrationReply,
     RobotInfo,
     RobotRegistration,
+    RobotResume,
     RobotState,
     VelocityCommand,
 )

@@ -62,6 +62,21 @@ class VelocityCommand(Message, kw_only=True):
     seq: Count = 0
 
 
+class RobotResume(msgspec.Struct, kw_only=True):
+    """What a robot last heard from the world before it restarted: the restarted world respawns the body
+    there and resumes simulated time after ``step`` (docs/reliability.md, "World restart")."""
+
+    #: The ``Clock.epoch`` of the world the robot was registered with.
+    epoch: Count = 0
+    #: The last clock step and time the robot saw.
+    step: Count
+    t: SimTime
+    pose: Pose
+    battery_pct: Percent
+    odometer_m: Distance = 0.0
+    collisions: Collisions = msgspec.field(default_factory=Collisions)
+
+
 class RobotRegistration(Message, kw_only=True):
     """A robot asks the world for a body with these limits."""
 
@@ -77,6 +92,8 @@ class RobotRegistration(Message, kw_only=True):
     battery_capacity_wh: Annotated[float, msgspec.Meta(gt=0, le=1e6)] | None = None
     battery_health: Annotated[float, msgspec.Meta(gt=0, le=1)] | None = None
     initial_battery_pct: Percent | None = None
+    #: Set when the robot registers again with a restarted world (a new ``Clock.epoch``): where it was.
+    resume: RobotResume | None = None
 
 
 class RegistrationReply(Message, kw_only=True):
@@ -87,6 +104,8 @@ class RegistrationReply(Message, kw_only=True):
     spawn: Pose | None = None
     error: str = ""
     field: str = ""
+    #: The world's incarnation (``Clock.epoch``); 0 from a world that does not say.
+    epoch: Count = 0
 
 
 class HelpReason(enum.StrEnum):

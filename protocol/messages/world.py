@@ -30,6 +30,9 @@ class Clock(Message, kw_only=True):
     #: Simulated seconds per wall second requested (free mode).
     speed: Annotated[float, msgspec.Meta(gt=0, le=1e6)] = 1.0
     running: bool = True
+    #: The world process's incarnation: it rises when the world is restarted (0: a world that does not say).
+    #: Robots that see a higher one register again (``RobotRegistration.resume``).
+    epoch: Count = 0
 
 
 class StepDone(Message, kw_only=True):
