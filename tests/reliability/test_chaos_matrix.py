@@ -29,6 +29,8 @@ CELLS = {
     "robot-hung-5s": "hang-robot@8:5",
     "station-restarted": "kill-station@5:1",
     "loss-20+robot-killed": "loss=0.2; kill-robot@8",
+    "world-restarted": "restart-world@8:1",
+    "robot-killed+world-restarted": "kill-robot@8; restart-world@20:1",
 }
 
 
@@ -60,5 +62,14 @@ def test_chaos_cell_keeps_every_invariant(tmp_path, cell):
     if "kill-station" in CELLS[cell]:
         assert injected == ["kill-station", "restarted"]
         assert "kept over 1 restart(s)" in result["report"] and "0 task(s) kept" not in result["report"]
+    if "restart-world" in CELLS[cell]:
+        assert sorted(f for f in injected if f != "kill-robot") == ["restart-world", "restarted"]
+        # the new world took over the fleet's time, and every robot still alive registered with it again
+        new_world = (out / "logs" / "world~1.log").read_text()
+        assert "world restart: resuming at step" in new_world and "lockstep: resuming at step" in new_world
+        killed = {f["process"] for f in result["injected"] if f["fault"] == "kill-robot"}
+        for log in (p for p in logs if p.name.startswith("robot@") and p.stem not in killed):
+            assert "world restarted (epoch" in log.read_text() and "registered again at" in log.read_text(), log.name
+            assert f"registered {log.stem.split('@')[1]} at" in new_world
     print(f"| {cell} | {CELLS[cell]} | {result['tasks']['completed']}/{result['tasks']['total']} | "
           f"{sum(i['held'] for i in result['invariants'])}/5 | {result['wall_s']} s |")  # fmt: skip

@@ -56,7 +56,8 @@ class WorldClient:
                 continue
             msg = item.msg
             if isinstance(msg, Clock):
-                if self.clock is None or msg.step >= self.clock.step:
+                # a restarted world (higher epoch) starts its clock again
+                if self.clock is None or msg.epoch > self.clock.epoch or msg.step >= self.clock.step:
                     self.clock = msg
             elif isinstance(msg, RobotState):
                 if msg.robot == self.id:
