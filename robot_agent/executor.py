@@ -65,6 +65,11 @@ class Assignment:
         return self.auction_id.rpartition("/r")[0] or self.auction_id
 
 
+#: Completion reports: the longest wait between re-sends (simulated seconds), and how many are sent in all.
+CONFIRM_MAX_S = 16.0
+CONFIRM_TRIES = 30
+
+
 @dataclass
 class _Final:
     """A completion report the owner has not confirmed yet."""
@@ -300,11 +305,13 @@ class Executor:
         ag.node.publish(keys.TRANSFER_ACK, ack, subject=msg.from_robot)
 
     def timers(self) -> None:
-        """Re-send completions the owner has not confirmed (messages may be lost)."""
+        """Re-send completions the owner has not confirmed (messages may be lost), after 1, 2, 4, 8, then
+        every 16 simulated seconds: a station that is down for a while (a lockstep world runs on without
+        it) still hears the completion when it is back, within about 7 minutes of simulated time."""
         ag = self.agent
         for task_id, final in list(self.finals.items()):
-            if ag.now - final.sent_at >= self.confirm_s:
-                if final.tries >= 30:
+            if ag.now - final.sent_at >= min(self.confirm_s * 2 ** (final.tries - 1), CONFIRM_MAX_S):
+                if final.tries >= CONFIRM_TRIES:
                     del self.finals[task_id]
                     continue
                 final.sent_at, final.tries = ag.now, final.tries + 1
