@@ -65,9 +65,10 @@ class Assignment:
         return self.auction_id.rpartition("/r")[0] or self.auction_id
 
 
-#: Completion reports: the longest wait between re-sends (simulated seconds), and how many are sent in all.
+#: Completion reports: the longest wait between re-sends (simulated seconds), and how many are sent in all
+#: (1 + 2 + 4 + 8 + 226 x 16 s: about an hour simulated).
 CONFIRM_MAX_S = 16.0
-CONFIRM_TRIES = 30
+CONFIRM_TRIES = 230
 
 
 @dataclass
@@ -306,8 +307,8 @@ class Executor:
 
     def timers(self) -> None:
         """Re-send completions the owner has not confirmed (messages may be lost), after 1, 2, 4, 8, then
-        every 16 simulated seconds: a station that is down for a while (a lockstep world runs on without
-        it) still hears the completion when it is back, within about 7 minutes of simulated time."""
+        every 16 simulated seconds, for about an hour: a station that is down for a while (a lockstep
+        world runs on without it) still hears the completion when it is back."""
         ag = self.agent
         for task_id, final in list(self.finals.items()):
             if ag.now - final.sent_at >= min(self.confirm_s * 2 ** (final.tries - 1), CONFIRM_MAX_S):

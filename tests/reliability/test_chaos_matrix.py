@@ -29,6 +29,9 @@ CELLS = {
     "robot-hung-5s": "hang-robot@8:5",
     "station-restarted": "kill-station@5:1",
     "loss-20+robot-killed": "loss=0.2; kill-robot@8",
+    # the first completion (t=26.4 without faults) while the station is down: robots must re-send it until
+    # the station is back (a lockstep world runs on without it, many simulated seconds per wall second)
+    "station-down-at-a-completion": "kill-station@25.5:15",
     "world-restarted": "restart-world@8:1",
     "robot-killed+world-restarted": "kill-robot@8; restart-world@20:1",
 }
