@@ -20,6 +20,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import msgspec
+
 from protocol import keys
 from protocol.keys import WORLD_ID
 from protocol.lockstep import StepGate
@@ -381,11 +383,13 @@ class RobotAgent:
         """The world restarted (a higher ``Clock.epoch``): register with it again, where the body was, with
         its battery, odometer and collisions, and the last step seen, so the new world resumes after it."""
         st, c = self.platform.state, self.clock
-        resume = None
-        if st is not None and c is not None:
-            resume = RobotResume(epoch=self.platform.epoch, step=max(c.step, st.step), t=max(c.t, st.stamp),
-                                 pose=st.pose, battery_pct=st.battery_pct, odometer_m=st.odometer_m,
-                                 collisions=st.collisions)  # fmt: skip
+        # Always a resume, even without a state yet: a registration from scratch would keep the new
+        # world from taking over the fleet's time.
+        resume = RobotResume(epoch=self.platform.epoch, step=max(c.step if c else 0, st.step if st else 0),
+                             t=max(c.t if c else 0.0, st.stamp if st else 0.0))  # fmt: skip
+        if st is not None:
+            resume = msgspec.structs.replace(resume, pose=st.pose, battery_pct=st.battery_pct,
+                                             odometer_m=st.odometer_m, collisions=st.collisions)  # fmt: skip
         old = self.platform.epoch
         try:
             spawn = self.platform.register_again(resume)
@@ -394,7 +398,7 @@ class RobotAgent:
             return
         self._new_epoch = None
         log.warning("world restarted (epoch %d -> %d): registered again at (%.2f, %.2f) after step %d", old,
-                    self.platform.epoch, spawn.x, spawn.y, resume.step if resume else -1)  # fmt: skip
+                    self.platform.epoch, spawn.x, spawn.y, resume.step)  # fmt: skip
 
     def _station_info(self, info) -> None:
         """A station's pose and free docks; a station the map does not show becomes a return target too."""

@@ -360,9 +360,11 @@ class WorldServer:
             battery = msg.initial_battery_pct
             if resume is not None:
                 self._resume_time(msg.robot, resume)
-                at = resume.pose
-                pose = world.free_near((at.x, at.y, at.theta), msg.radius_m) or (at.x, at.y, at.theta)
-                battery = resume.battery_pct
+                if resume.pose is not None:
+                    at = (resume.pose.x, resume.pose.y, resume.pose.theta)
+                    pose = world.free_near(at, msg.radius_m) or at
+                if resume.battery_pct is not None:
+                    battery = resume.battery_pct
             try:
                 robot = world.add_robot(spec, pose, msg.battery_capacity_wh, msg.battery_health, battery)
             except ValueError as exc:

@@ -68,11 +68,12 @@ class RobotResume(msgspec.Struct, kw_only=True):
 
     #: The ``Clock.epoch`` of the world the robot was registered with.
     epoch: Count = 0
-    #: The last clock step and time the robot saw.
-    step: Count
-    t: SimTime
-    pose: Pose
-    battery_pct: Percent
+    #: The last clock step and time the robot saw (0 if none).
+    step: Count = 0
+    t: SimTime = 0.0
+    #: Its last state; None when it had none yet (it is still where it registered, with its first battery).
+    pose: Pose | None = None
+    battery_pct: Percent | None = None
     odometer_m: Distance = 0.0
     collisions: Collisions = msgspec.field(default_factory=Collisions)
 

@@ -20,7 +20,7 @@ def test_a_restarted_world_respawns_a_resumed_robot_and_takes_over_the_fleets_ti
     r1 = robots("r1")
     reply = r1.register(spawn=Pose(x=2.0, y=2.0, theta=0.0))
     assert reply.accepted and reply.epoch > 0
-    r2 = robots("r2", alive=False)
+    r2 = robots("r2")  # it leaves when it closes (its token goes), after the quorum counted it
     assert r2.register(spawn=Pose(x=4.0, y=2.0, theta=0.0)).accepted
     r2.close()
     for _ in range(5):
@@ -45,6 +45,17 @@ def test_a_restarted_world_respawns_a_resumed_robot_and_takes_over_the_fleets_ti
     r1.finish_step()
     after = r1.step(0.3)  # the clock goes on without r2, which never registered again
     assert after.step == last.step + 2
+
+
+def test_a_robot_that_had_no_state_yet_still_hands_over_the_time(start_world, robots):
+    # killed right after its registration: it knows the clock but never got a state, and is still at its spawn
+    start_world(lockstep=False)
+    r1 = robots("r1")
+    resume = RobotResume(epoch=1, step=400, t=80.0)
+    reply = r1.register(spawn=Pose(x=2.0, y=2.0, theta=0.5), initial_battery_pct=70.0, resume=resume)
+    assert reply.accepted and (reply.spawn.x, reply.spawn.y) == (2.0, 2.0)
+    state = r1.wait(lambda: r1.latest, 10, "a state")
+    assert state.step > 400 and state.battery_pct == pytest.approx(70.0, abs=0.1)
 
 
 def test_a_world_that_simulates_fresh_robots_ignores_a_resumed_time(start_world, robots):
