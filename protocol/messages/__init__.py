@@ -17,6 +17,7 @@ from .robot import (
     RegistrationReply,
     RobotInfo,
     RobotRegistration,
+    RobotResume,
     RobotState,
     VelocityCommand,
 )

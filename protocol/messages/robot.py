@@ -76,6 +76,22 @@ class VelocityCommand(Message, kw_only=True):
     seq: Count = 0
 
 
+class RobotResume(msgspec.Struct, kw_only=True):
+    """What a robot last heard from the world before it restarted: the restarted world respawns the body
+    there and resumes simulated time after ``step`` (docs/reliability.md, "World restart")."""
+
+    #: The ``Clock.epoch`` of the world the robot was registered with.
+    epoch: Count = 0
+    #: The last clock step and time the robot saw (0 if none).
+    step: Count = 0
+    t: SimTime = 0.0
+    #: Its last state; None when it had none yet (it is still where it registered, with its first battery).
+    pose: Pose | None = None
+    battery_pct: Percent | None = None
+    odometer_m: Distance = 0.0
+    collisions: Collisions = msgspec.field(default_factory=Collisions)
+
+
 class RobotRegistration(Message, kw_only=True):
     """A robot asks the world for a body with these limits."""
 
@@ -91,6 +107,8 @@ class RobotRegistration(Message, kw_only=True):
     battery_capacity_wh: Annotated[float, msgspec.Meta(gt=0, le=1e6)] | None = None
     battery_health: Annotated[float, msgspec.Meta(gt=0, le=1)] | None = None
     initial_battery_pct: Percent | None = None
+    #: Set when the robot registers again with a restarted world (a new ``Clock.epoch``): where it was.
+    resume: RobotResume | None = None
 
 
 class RegistrationReply(Message, kw_only=True):
@@ -101,6 +119,8 @@ class RegistrationReply(Message, kw_only=True):
     spawn: Pose | None = None
     error: str = ""
     field: str = ""
+    #: The world's incarnation (``Clock.epoch``); 0 from a world that does not say.
+    epoch: Count = 0
 
 
 class HelpReason(enum.StrEnum):
