@@ -291,8 +291,17 @@ class StationServer:
         self._dock_answers(self.docks.robot_gone(robot, self.auction.t))
 
     def _tick(self, clock: Clock) -> None:
-        self.clock = clock
         lockstep = clock.mode == ClockMode.LOCKSTEP
+        if (
+            lockstep
+            and self.clock is not None
+            and self.clock.mode == ClockMode.LOCKSTEP
+            and clock.step <= self.clock.step
+        ):
+            # The world re-sends a step's clock while it waits for someone: step once, confirm again.
+            self.node.publish(keys.STEP_DONE, StepDone(participant=self.cfg.id, role="station", step=clock.step))
+            return
+        self.clock = clock
         # Inputs of this step are handled at this step's time, so what they cause is stamped with it.
         self.auction.lag = self.gate.lag(clock) if lockstep else 0.0
         self.auction.advance(clock.t)
@@ -443,7 +452,9 @@ class StationServer:
             self._publish_info(t)
 
     def _publish_info(self, t: float) -> None:
-        info = (self.docks.free, self.auction.queued(), sum(self.rejected().values()))
+        # Refusal counts ride along but are no reason to publish: when a late input is counted depends
+        # on delivery, and what is published must not (lockstep runs are compared message by message).
+        info = (self.docks.free, self.auction.queued())
         if self.clock is None and self._last_info is not None:
             return
         if info == self._last_info and t - self._info_at < self.cfg.info_period_s:
