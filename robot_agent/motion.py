@@ -253,6 +253,44 @@ def mover_costs(times: np.ndarray, pos: np.ndarray, movers: np.ndarray, limits: 
     return danger, closeness
 
 
+def wish_is_clear(wish, current, points: list, movers: list, limits: MotionLimits, k_static: int) -> bool:
+    """Whether the wish's rollout keeps ``radius + clearance`` from every static point over its first
+    ``k_static`` steps and ``dynamic_margin`` from every mover: ``rollout``, ``static_gaps`` and
+    ``mover_costs`` for the one candidate, in plain floats (same operations, same order, same results;
+    numpy's call overhead on arrays this small was most of a robot's step)."""
+    step, latency = 0.2, limits.latency_s
+    (v0, w0), (v1, w1) = current, wish
+    dv, dw = v1 - v0, w1 - w0
+    sv, sw = _sign(dv), _sign(dw)
+    av, aw, acc_w = abs(dv), abs(dw), limits.max_acc / limits.radius
+    theta = x = y = 0.0
+    pos = []
+    for k in range(1, round(limits.dynamic_horizon_s / step) + 1):
+        t = k * step
+        ramp = max(t - latency, 0.0)
+        v = v0 + sv * min(av, limits.max_acc * ramp)
+        w = w0 + sw * min(aw, acc_w * ramp)
+        before, theta = theta, theta + w * step
+        mid = theta - (theta - before) / 2
+        x, y = x + v * math.cos(mid) * step, y + v * math.sin(mid) * step
+        pos.append((t, x, y))
+    if points:
+        nearest = min((x - px) * (x - px) + (y - py) * (y - py) for _, x, y in pos[:k_static] for px, py in points)
+        if not math.sqrt(nearest) > limits.radius + limits.clearance:
+            return False
+    margin = limits.dynamic_margin
+    for mx, my, vx, vy, contact in movers:
+        for t, x, y in pos:
+            dx, dy = x - (mx + t * vx), y - (my + t * vy)
+            if math.sqrt(dx * dx + dy * dy) - contact < margin:
+                return False
+    return True
+
+
+def _sign(x: float) -> float:
+    return 1.0 if x > 0 else -1.0 if x < 0 else 0.0
+
+
 def side_steps(limits: MotionLimits) -> np.ndarray:
     """Turn-then-drive candidates (v, w, turn): a quarter, half or three-quarter turn either way, then
     forwards or backwards."""
@@ -286,21 +324,21 @@ def avoid(
         # Only movers that could meet the robot within the horizon matter.
         closing = (limits.max_v + np.hypot(movers[:, 2], movers[:, 3])) * limits.dynamic_horizon_s
         movers = movers[np.hypot(movers[:, 0], movers[:, 1]) - movers[:, 4] < closing + limits.dynamic_margin]
-    fled = escape(points, limits)
-    if fled is not None and movers.shape[0] == 0:
-        return fled
     safe = limits.radius + limits.clearance
+    near = points
     if points.shape[0]:
         # Only points the robot can reach within the horizon matter.
         reach = limits.max_v * (limits.horizon_s + limits.latency_s) + safe + 0.1
-        points = points[np.einsum("ij,ij->i", points, points) < reach * reach]
+        near = points[np.einsum("ij,ij->i", points, points) < reach * reach]
+    if near.shape[0] == 0 and movers.shape[0] == 0:
+        return wish  # nothing within reach: nothing to escape from, and the wish is safe (the common case)
+    fled = escape(points, limits)
+    if fled is not None and movers.shape[0] == 0:
+        return fled
+    points = near
     k_static = round(limits.horizon_s / 0.2)
-    wish_arr = np.asarray([wish], dtype=float)
-    times, pos = rollout(current, wish_arr, limits, limits.dynamic_horizon_s)
-    if static_gaps(pos[:, :k_static], points)[0] > safe:
-        danger, closeness = mover_costs(times, pos, movers, limits)
-        if danger[0] == 0.0 and closeness[0] == 0.0:
-            return wish
+    if wish_is_clear(wish, current, points.tolist(), movers.tolist(), limits, k_static):
+        return wish
     vs = np.unique(np.concatenate((np.linspace(-0.6, 1.0, 7) * limits.max_v, [wish[0]])))
     ws = np.unique(np.concatenate((np.linspace(-limits.max_w, limits.max_w, 9), [wish[1]])))
     arcs = np.stack(np.meshgrid(vs, ws, indexing="ij"), axis=2).reshape(-1, 2)

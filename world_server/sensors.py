@@ -3,6 +3,10 @@
 Ray ``i`` leaves the robot's centre at heading ``theta + angle_min + i * angle_increment`` and reads the
 distance to the first shape it meets (walls, other robots, dynamic obstacles), or ``range_max`` if none.
 The robot's own shape is skipped because the query filter shares its non-zero group.
+
+A world casts every robot's rays every step, so ``ranges`` calls Chipmunk's first-hit query directly with
+one reused result buffer (pymunk's wrapper allocates the buffer and builds a Shape, two Vec2d and a
+result per ray: two thirds of the time); the distances are the same.
 """
 
 from __future__ import annotations
@@ -16,6 +20,12 @@ from protocol.messages import RangeScan
 
 from .params import SensorParams
 
+try:  # pymunk's own cffi binding: the query without the per-ray Python objects
+    from pymunk._chipmunk_cffi import ffi as _ffi
+    from pymunk._chipmunk_cffi import lib as _lib
+except ImportError:  # pragma: no cover - another pymunk layout: the public wrapper
+    _ffi = _lib = None
+
 
 class Scanner:
     """A range sensor with fixed rays; ``scan`` returns one ``RangeScan`` per call."""
@@ -26,18 +36,19 @@ class Scanner:
         full = p.fov >= 2 * math.pi - 1e-9
         self.angle_increment = p.fov / (p.rays if full else max(p.rays - 1, 1))
         self.angles = self.angle_min + self.angle_increment * np.arange(p.rays)
+        self._info = _ffi.new("cpSegmentQueryInfo *") if _ffi is not None else None
 
     def ranges(self, space: pymunk.Space, x: float, y: float, theta: float, filt: pymunk.ShapeFilter) -> list[float]:
         rmax = self.p.range_max
         dx = np.cos(self.angles + theta) * rmax
         dy = np.sin(self.angles + theta) * rmax
+        ends = zip((dx + x).tolist(), (dy + y).tolist(), strict=True)
         start = (x, y)
-        query = space.segment_query_first
-        out = []
-        for ex, ey in zip((dx + x).tolist(), (dy + y).tolist(), strict=True):
-            hit = query(start, (ex, ey), 0.0, filt)
-            out.append(rmax if hit is None else hit.alpha * rmax)
-        return out
+        if self._info is None:
+            query = space.segment_query_first
+            return [rmax if (hit := query(start, end, 0.0, filt)) is None else hit.alpha * rmax for end in ends]
+        query, info, null, cp_space = _lib.cpSpaceSegmentQueryFirst, self._info, _ffi.NULL, space._space
+        return [rmax if query(cp_space, start, end, 0.0, filt, info) == null else info.alpha * rmax for end in ends]
 
     def scan(self, space: pymunk.Space, x: float, y: float, theta: float, filt: pymunk.ShapeFilter) -> RangeScan:
         return RangeScan(
