@@ -8,6 +8,7 @@ keys it publishes. No other module writes a key string by hand.
 
 from __future__ import annotations
 
+import functools
 import re
 from dataclasses import dataclass
 
@@ -189,8 +190,14 @@ class Keys:
         return f"{self.namespace}/**"
 
     def parse(self, key: str) -> KeyParts:
-        """Split a key of this fleet into its parts; raise ``KeyGrammarError`` saying what does not fit."""
-        parts = str(key).split("/")
+        """Split a key of this fleet into its parts; raise ``KeyGrammarError`` saying what does not fit.
+
+        Every message received is parsed, and a process hears the same few keys step after step: the
+        parts of good keys are remembered (``KeyParts`` is immutable), bad keys are checked every time."""
+        return _parse(self, str(key))
+
+    def _parse(self, key: str) -> KeyParts:
+        parts = key.split("/")
         if len(parts) < 5 or parts[0] != ROOT or parts[1] != self.fleet:
             raise KeyGrammarError(
                 f"key {key!r} is not of the form {self.namespace}/<role>/<speaker>/<topic>[/<subject>]"
@@ -208,6 +215,11 @@ class Keys:
             if value != "*" and not _NAME.match(value):
                 raise KeyGrammarError(f"key {key!r}: invalid {kind} {value[:80]!r}")
         return KeyParts(self.fleet, role, speaker, topic, rest[0] if rest else None)
+
+
+@functools.lru_cache(maxsize=4096)
+def _parse(keys: Keys, key: str) -> KeyParts:
+    return keys._parse(key)  # an error is raised, not remembered
 
 
 def fleet_of(key: str) -> str:

@@ -260,6 +260,7 @@ class Node:
         self.sent = 0
         self._declared: list[Any] = []
         self._publishers: dict[str, Any] = {}
+        self._keys: dict[tuple, str] = {}
         #: Test-only hook: called with (key, payload); returning False drops the message.
         #: ``BTFLEET_TEST_LOSS`` installs a seeded loss filter here (protocol.loss).
         self.send_filter: Callable[[str, bytes], bool] | None = loss_filter_from_env(f"{role}/{id_}")
@@ -270,8 +271,12 @@ class Node:
         )
 
     def key(self, topic: Topic, subject: str | None = None) -> str:
-        role = self.role if self.role in topic.roles else None
-        return self.keys.key(topic, self.id, subject, role)
+        # Built and checked once per (topic, subject): a process publishes the same few keys every step.
+        key = self._keys.get((topic.name, subject, topic.roles))
+        if key is None:
+            role = self.role if self.role in topic.roles else None
+            key = self._keys[(topic.name, subject, topic.roles)] = self.keys.key(topic, self.id, subject, role)
+        return key
 
     def publish(self, topic: Topic, msg: Message, subject: str | None = None) -> None:
         """Publish ``msg`` on the key this node speaks for ``topic``."""

@@ -166,8 +166,9 @@ class WorldServer:
         for event in events:
             self._event(WorldEventKind(event.kind), event.robot, event.other, event.detail)
         if t >= self._next_state_t - 1e-9:
+            columns = self._columns()
             for robot in world.robots:
-                self.node.publish(keys.ROBOT_STATE, self.robot_state(robot.index), subject=robot.spec.id)
+                self.node.publish(keys.ROBOT_STATE, self.robot_state(robot.index, columns), subject=robot.spec.id)
             self._next_state_t = t + p.state_period
         if t >= self._next_snapshot_t - 1e-9:
             self.node.publish(keys.SNAPSHOT, self.snapshot())
@@ -181,22 +182,28 @@ class WorldServer:
         self.node.publish(keys.CLOCK, Clock(t=world.t, step=world.steps, dt=world.dt, mode=mode, speed=speed))
         self._last_clock_wall = time.monotonic()
 
-    def robot_state(self, i: int) -> RobotState:
+    def _columns(self) -> tuple[list, ...]:
+        """The world's per-robot arrays as Python lists, read once per step for every robot's state."""
+        w = self.world
+        return tuple(a.tolist() for a in (w.pose, w.vel, w.battery.pct, w.docked, w.odometer, w.immobile))
+
+    def robot_state(self, i: int, columns: tuple[list, ...] | None = None) -> RobotState:
         world = self.world
         robot = world.robots[i]
-        x, y, th = world.pose[i]
-        v, w = world.vel[i]
+        pose, vel, pct, docked, odometer, immobile = columns or self._columns()
+        x, y, th = pose[i]
+        v, w = vel[i]
         return RobotState(
             robot=robot.spec.id,
-            pose=Pose(x=float(x), y=float(y), theta=math.remainder(float(th), math.tau)),
-            velocity=Twist(v=float(v), w=float(w)),
-            battery_pct=float(world.battery.pct[i]),
-            docked=bool(world.docked[i]),
+            pose=Pose(x=x, y=y, theta=math.remainder(th, math.tau)),
+            velocity=Twist(v=v, w=w),
+            battery_pct=pct[i],
+            docked=docked[i],
             dock_station=robot.dock[0] if robot.dock else None,
-            odometer_m=float(world.odometer[i]),
+            odometer_m=odometer[i],
             collisions=Collisions(**robot.collisions),
             scan=world.scan(i),
-            immobile=bool(world.immobile[i]),
+            immobile=immobile[i],
             stamp=world.t,
             step=world.steps,
         )
