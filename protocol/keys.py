@@ -194,7 +194,7 @@ class Keys:
 
         Every message received is parsed, and a process hears the same few keys step after step: the
         parts of good keys are remembered (``KeyParts`` is immutable), bad keys are checked every time."""
-        return _parse(self, str(key))
+        return _parse(self.fleet, str(key))
 
     def _parse(self, key: str) -> KeyParts:
         parts = key.split("/")
@@ -218,8 +218,8 @@ class Keys:
 
 
 @functools.lru_cache(maxsize=4096)
-def _parse(keys: Keys, key: str) -> KeyParts:
-    return keys._parse(key)  # an error is raised, not remembered
+def _parse(fleet: str, key: str) -> KeyParts:
+    return Keys(fleet)._parse(key)  # an error is raised, not remembered
 
 
 def fleet_of(key: str) -> str:
