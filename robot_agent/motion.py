@@ -13,6 +13,7 @@ Everything here is pure computation on the robot's pose, scan and simulated time
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -291,16 +292,19 @@ def _sign(x: float) -> float:
     return 1.0 if x > 0 else -1.0 if x < 0 else 0.0
 
 
+@functools.lru_cache(maxsize=16)
 def side_steps(limits: MotionLimits) -> np.ndarray:
     """Turn-then-drive candidates (v, w, turn): a quarter, half or three-quarter turn either way, then
-    forwards or backwards."""
+    forwards or backwards (the same for every call with these limits: built once, read-only)."""
     rows = [
         (v * limits.max_v, side * limits.max_w, turn)
         for v in (1.0, 0.5, -0.6)
         for side in (-1.0, 1.0)
         for turn in (math.pi / 4, math.pi / 2, 3 * math.pi / 4)
     ]
-    return np.asarray(rows)
+    out = np.asarray(rows)
+    out.flags.writeable = False
+    return out
 
 
 def avoid(
