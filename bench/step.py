@@ -6,7 +6,7 @@ simulated second once everything has started and the first auctions are over (st
 planner's warm-up cancel out). The steady speed is the difference of simulated over the difference of wall
 seconds. CPU seconds are less sensitive to the load of a shared machine than wall seconds.
 
-Usage: ``python bench/step.py [--sizes 1,3,10] [--short 20] [--long 80] [--seed 1]``. The last line is JSON.
+Usage: ``python bench/step.py [--sizes 1,3,10] [--short 20] [--long 80] [--seed 1] [--tasks-per-robot 3]``. The last line is JSON.
 """
 
 from __future__ import annotations
@@ -23,9 +23,9 @@ REPO = Path(__file__).resolve().parent.parent
 ROLES = ("robots", "world", "stations", "router", "runner")
 
 
-def run(out: Path, robots: int, limit: float, seed: int) -> dict:
+def run(out: Path, robots: int, limit: float, seed: int, tasks: int) -> dict:
     cmd = [sys.executable, str(REPO / "cli.py"), "run", "--progress", "plain", "--results", str(out),
-           "--robots", str(robots), "--tasks-per-robot", "3", "--seed", str(seed), "--lockstep",
+           "--robots", str(robots), "--tasks-per-robot", str(tasks), "--seed", str(seed), "--lockstep",
            "--sim-time-limit", f"{limit:g}"]  # fmt: skip
     proc = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(REPO)})
     path = out / "summary.json"
@@ -49,12 +49,13 @@ def main() -> None:
     ap.add_argument("--short", type=float, default=20.0, help="simulated seconds of the short run")
     ap.add_argument("--long", type=float, default=80.0, help="simulated seconds of the long run")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--tasks-per-robot", type=int, default=3)
     a = ap.parse_args()
     out: dict = {"load_avg_1m_at_start": round(os.getloadavg()[0], 2), "sizes": {}}
     with tempfile.TemporaryDirectory(prefix="btfleet-step-") as tmp:
         for n in [int(v) for v in a.sizes.split(",") if v]:
-            s0 = run(Path(tmp) / f"{n}-short", n, a.short, a.seed)
-            s1 = run(Path(tmp) / f"{n}-long", n, a.long, a.seed)
+            s0 = run(Path(tmp) / f"{n}-short", n, a.short, a.seed, a.tasks_per_robot)
+            s1 = run(Path(tmp) / f"{n}-long", n, a.long, a.seed, a.tasks_per_robot)
             sim = s1["sim_time_s"] - s0["sim_time_s"]
             c0, c1 = by_role(s0), by_role(s1)
             per = {r: round((c1[r] - c0[r]) / sim, 4) for r in ROLES}
