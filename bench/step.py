@@ -6,7 +6,8 @@ simulated second once everything has started and the first auctions are over (st
 planner's warm-up cancel out). The steady speed is the difference of simulated over the difference of wall
 seconds. CPU seconds are less sensitive to the load of a shared machine than wall seconds.
 
-Usage: ``python bench/step.py [--sizes 1,3,10] [--short 20] [--long 80] [--seed 1] [--tasks-per-robot 3]``. The last line is JSON.
+Usage: ``python bench/step.py [--sizes 1,3,10] [--short 20] [--long 80] [--seed 1] [--tasks-per-robot 3]``.
+The last line is JSON.
 """
 
 from __future__ import annotations
