@@ -80,6 +80,8 @@ class RobotConfig:
     initial_battery_pct: float | None = None
     #: How often the CID checks (CanContinue, CanReturn) are re-evaluated, simulated seconds.
     check_period_s: float = 1.0
+    #: Tasks the robot takes on after the one under way (bidding for them while committed); 0: none.
+    queue_depth: int = 1
     info_period_s: float = 2.0
     #: A RobotState older than this fails Perception.
     stale_s: float = 2.0
@@ -145,6 +147,9 @@ class RobotAgent:
         self.lag = 0.0
         # What the robot holds and knows.
         self.assignment = None
+        #: The task won while committed, started after NotifyFinish (queue depth 1).
+        self.queued = None
+        self.queue_depth = min(max(config.queue_depth, 0), 1)
         self.carrying: str | None = None
         self.transferred = False
         self.why: tuple[HelpReason, str] | None = None
@@ -295,6 +300,7 @@ class RobotAgent:
         self.cmd, self.why = (0.0, 0.0), None
         self._watch_motion()
         self.tree.tick()
+        self._watch_queue()
         self.bidder.flush(self._busy_reason(), helping=self.help.reason is not None)
         if self.recharger.active and self.recharger.last_tick != self.tick_no:
             self.recharger.cancel()
@@ -450,9 +456,14 @@ class RobotAgent:
             self._checks[name] = cached
         return cached[2]
 
-    def _can_reach_goal(self):
+    def remaining_route_leg(self):
+        """The rest of the task's route from the pose, and the length of the path being followed on it."""
         route = self.executor.remaining_route()
         following = self.driver.remaining(self.platform.pose(), route[1]) if len(route) > 1 else None
+        return route, following
+
+    def _can_reach_goal(self):
+        route, following = self.remaining_route_leg()
         return self.cid.can_reach(route, self.battery(), self.speed(), following)
 
     def can_continue(self) -> bool:
@@ -495,13 +506,44 @@ class RobotAgent:
         self._checks.pop("continue", None)
         self._publish_info(force=True)
 
-    def release(self, why: str) -> None:
+    def enqueue(self, assignment) -> None:
+        """A task won while committed: it waits until the current one is finished."""
+        self.queued = assignment
+        self._publish_info(force=True)
+
+    def release(self, why: str, keep_queue: bool = False) -> None:
+        """Free of the current task; start the queued one if ``keep_queue`` (else it is given back)."""
         a = self.assignment
         self.assignment = None
         self.driver.stop()
         if a is not None:
             log.info("free again (%s): %s", a.task_id, why)
+        if self.queued is not None and keep_queue:
+            nxt, self.queued = self.queued, None
+            log.info("starting the queued %s", nxt.task_id)
+            self.commit(nxt)
+            return
+        if self.queued is not None:
+            self.give_back_queued(f"the task before it ended: {why}")
         self._publish_info(force=True)
+
+    def give_back_queued(self, why: str) -> None:
+        """Hand the queued task back to its owner (reported failed: the owner auctions it again)."""
+        q, self.queued = self.queued, None
+        if q is not None:
+            log.info("giving the queued %s back: %s", q.task_id, why)
+            self.executor.give_back(q, why)
+            self._publish_info(force=True)
+
+    def _watch_queue(self) -> None:
+        """A robot calling for help or unable to finish its task gives its queued task back at once."""
+        if self.queued is None:
+            return
+        a = self.assignment
+        if self.help.reason is not None:
+            self.give_back_queued(f"calling for help: {self.help.reason.value}")
+        elif a is not None and (self._cannot_continue == a.auction_id or self.transfer.round is not None):
+            self.give_back_queued(f"cannot finish {a.task_id}")
 
     def drop_task(self, why: str) -> None:
         self.executor.abort(why)
@@ -514,13 +556,13 @@ class RobotAgent:
             self.node.publish(keys.BT_STATUS, bt_status_message(self.id, tree, changes, full=full))
 
     def _publish_info(self, force: bool = False) -> None:
-        a = self.assignment
-        state = (a.task_id if a else None, self.cid.rows, self.cid.trained_at, self.rejected)
+        a, q = self.assignment, self.queued
+        state = (a.task_id if a else None, self.cid.rows, self.cid.trained_at, self.rejected, q.task_id if q else None)
         if not force and state == self._info_last and self.now - self._info_at < self.cfg.info_period_s:
             return
         self._info_last, self._info_at = state, self.now
         refused = sorted({**self.node.inbox.rejected, **self.handler_errors}.items())[:256]
         info = RobotInfo(robot=self.id, capabilities=list(self.cfg.capabilities), max_v=self.cfg.max_v,
                          committed_task=state[0], cid_rows=state[1], cid_trained_at=state[2], t=self.now,
-                         rejected=dict(refused))  # fmt: skip
+                         rejected=dict(refused), queued_task=state[4])  # fmt: skip
         self.node.publish(keys.ROBOT_INFO, info)

@@ -7,7 +7,11 @@ Announcements and awards are queued as they are drained from the inbox and decid
   with the reason when the BID is infinite; it accepts the first acceptable award, acknowledges it
   and commits, and declines the others.
 * ``flush`` (after every tick) answers what NegotiateTask did not see this tick, because the robot is
-  committed or calling for help: CANNOT bids and declined awards, each with its reason.
+  committed or calling for help: CANNOT bids and declined awards, each with its reason. A committed robot
+  with an empty queue (queue depth 1, like Open-RMF's task queues) instead bids for a station's task to
+  do next: its BID chains from the current task's goal with the battery predicted there, and dT includes
+  the rest of the current task. It accepts such an award into its queue only if that bid was made with
+  the plan it has now; the queued task starts after NotifyFinish.
 
 A repeated announcement or award gets the same answer as before, so lost messages are harmless.
 """
@@ -36,8 +40,8 @@ class Bidder:
     agent: object
     pending: list[tuple[AuctionAnnouncement, str]] = field(default_factory=list)
     awards: list[Award] = field(default_factory=list)
-    #: auction id -> (announcement, our Bid, the CID result)
-    answered: dict[str, tuple[AuctionAnnouncement, Bid, BidResult | None]] = field(default_factory=dict)
+    #: auction id -> (announcement, our Bid, the CID result, the task the bid was chained after or None)
+    answered: dict[str, tuple[AuctionAnnouncement, Bid, BidResult | None, str | None]] = field(default_factory=dict)
     #: auction id -> (accepted, reason)
     decided: dict[str, tuple[bool, str]] = field(default_factory=dict)
     bids_sent: int = 0
@@ -67,11 +71,26 @@ class Bidder:
         While calling for help the robot stays silent to announcements: stations take any bid as a sign
         that it works again (docs/station.md, robot flow 8). Awards are still declined.
         """
-        for ann, _role in self._take_announcements():
-            if not helping:
+        queue = self._queue_open() and not helping
+        for ann, role in self._take_announcements():
+            if queue and role == "station":
+                self._answer(ann, None, after=self.agent.assignment)
+            elif not helping:
                 self._answer(ann, why)
         for award in self._take_awards():
-            self._decide(award, why)
+            self._decide(award, None if queue and self._chained_on_current(award) else why)
+
+    def _queue_open(self) -> bool:
+        """Committed to a task it can finish, with room in its queue: it may bid for the next one."""
+        ag = self.agent
+        a = ag.assignment
+        return (a is not None and a.task is not None and ag.queue_depth > 0 and ag.queued is None
+                and ag.transfer.round is None and ag._cannot_continue != a.auction_id)  # fmt: skip
+
+    def _chained_on_current(self, award: Award) -> bool:
+        seen = self.answered.get(award.auction_id)
+        a = self.agent.assignment
+        return seen is not None and a is not None and seen[3] == a.auction_id and seen[1].kind == BidKind.BID
 
     def _take_announcements(self):
         out, self.pending = self.pending, []
@@ -82,10 +101,12 @@ class Bidder:
         return out
 
     # Bids -------------------------------------------------------------------------------------------
-    def _answer(self, ann: AuctionAnnouncement, busy: str | None) -> None:
+    def _answer(self, ann: AuctionAnnouncement, busy: str | None, after=None) -> None:
+        """Bid from the pose (free), chained ``after`` the current assignment (queueing), or CANNOT (``busy``)."""
         ag = self.agent
         before = self.answered.get(ann.auction_id)
-        if before is not None and (busy is None or before[1].kind == BidKind.CANNOT):
+        basis = after.auction_id if after is not None else None
+        if before is not None and ((busy is None and before[3] == basis) or before[1].kind == BidKind.CANNOT):
             self._send(ann, before[1])  # a repeated announcement: the same answer
             return
         if ag.now > ann.deadline:
@@ -94,12 +115,16 @@ class Bidder:
         pose = ag.platform.pose()
         battery = ag.battery()
         result = None
+        h = ann.task
+        start, goal = (h.start.x, h.start.y), (h.goal.x, h.goal.y)
         if busy is not None:
             value, kind, reason, evaluations = math.inf, BidKind.CANNOT, busy, []
         else:
-            h = ann.task
-            result = ag.cid.bid((pose.x, pose.y), battery, (h.start.x, h.start.y), (h.goal.x, h.goal.y),
-                                h.requirements)  # fmt: skip
+            if after is not None:
+                route, first = ag.remaining_route_leg()
+                result = ag.cid.bid_after(route, battery, start, goal, h.requirements, first)
+            else:
+                result = ag.cid.bid((pose.x, pose.y), battery, start, goal, h.requirements)
             value, kind, reason = result.value, result.kind, result.reason
             evaluations = result.evaluations if result.legs and math.isfinite(result.dB) else []
         bid = Bid(
@@ -114,11 +139,11 @@ class Bidder:
             reason=reason,
             t=ag.now,
         )
-        self.answered[ann.auction_id] = (ann, bid, result)
+        self.answered[ann.auction_id] = (ann, bid, result, basis)
         while len(self.answered) > MEMORY:
             self.answered.pop(next(iter(self.answered)))
-        log.info("%s: %s %s", ann.auction_id, "BID" if kind == BidKind.BID else "CANNOT",
-                 f"{value:.4g}" if math.isfinite(value) else reason)  # fmt: skip
+        log.info("%s: %s %s%s", ann.auction_id, "BID" if kind == BidKind.BID else "CANNOT",
+                 f"{value:.4g}" if math.isfinite(value) else reason, f" after {basis}" if basis else "")  # fmt: skip
         self._send(ann, bid)
 
     def _send(self, ann: AuctionAnnouncement, bid: Bid) -> None:
@@ -131,7 +156,8 @@ class Bidder:
         before = self.decided.get(award.auction_id)
         a = ag.assignment
         if before is not None:
-            still = before[0] and a is not None and a.auction_id == award.auction_id
+            q = ag.queued
+            still = before[0] and any(x is not None and x.auction_id == award.auction_id for x in (a, q))
             self._ack(award, still, before[1] if not still else "")
             return
         why = self._refusal(award, busy)
@@ -139,7 +165,10 @@ class Bidder:
         self.decided[award.auction_id] = (accept, why or "")
         while len(self.decided) > MEMORY:
             self.decided.pop(next(iter(self.decided)))
-        if accept:
+        if accept and ag.assignment is not None:
+            ag.enqueue(self._assignment(award))
+            log.info("won %s (BID %.4g), queued after %s", award.auction_id, award.value, ag.assignment.task_id)
+        elif accept:
             ag.commit(self._assignment(award))
             log.info("won %s (BID %.4g)", award.auction_id, award.value)
         else:
@@ -150,9 +179,11 @@ class Bidder:
         ag = self.agent
         if busy is not None:
             return busy
-        if ag.assignment is not None:
-            return f"already committed to {ag.assignment.task_id}"
         seen = self.answered.get(award.auction_id)
+        if ag.assignment is not None and ag.queued is not None:
+            return f"already committed to {ag.assignment.task_id} and {ag.queued.task_id}"
+        if ag.assignment is not None and not self._chained_on_current(award):
+            return f"already committed to {ag.assignment.task_id} (the bid was not made after it)"
         if seen is not None and seen[1].kind == BidKind.CANNOT:
             return f"bid CANNOT for it: {seen[1].reason}"
         return None

@@ -40,6 +40,8 @@ from .robot_cid import Leg
 
 log = logging.getLogger("btfleet.robot.executor")
 
+#: States in which the owner's record says a robot holds the task.
+HELD_STATES = (TaskState.ASSIGNED, TaskState.UNDERWAY, TaskState.TRANSFERRING)
 #: How close a taker comes to the robot handing over a payload (it stands on the meeting point).
 HANDOVER_DISTANCE_M = 1.0
 HANDOVER_S = 2.0
@@ -245,7 +247,7 @@ class Executor:
                 ag.cid.avg_speed = row.V
         self.completed.append(a.task_id)
         log.info("%s completed", a.task_id)
-        ag.release("completed")
+        ag.release("completed", keep_queue=True)
         return SUCCESS
 
     def abort(self, reason: str) -> None:
@@ -274,6 +276,12 @@ class Executor:
         final = self.finals.get(status.task_id)
         if final and role == "station" and speaker == final.owner and status.state == TaskState.COMPLETED:
             del self.finals[status.task_id]
+        q: Assignment | None = self.agent.queued
+        mine = q is not None and role == "station" and speaker == q.owner and status.task_id == q.task_id
+        if mine and status.round >= q.round and (status.robot != self.agent.id or status.state not in HELD_STATES):
+            log.warning("%s (queued): owner %s says %s (%s); dropping it", q.task_id, speaker, status.state,
+                        status.robot)  # fmt: skip
+            self.agent.queued = None
         a: Assignment | None = self.agent.assignment
         if a is None or role != "station" or speaker != a.owner or status.task_id != a.task_id:
             return
@@ -282,7 +290,18 @@ class Executor:
         if status.robot != self.agent.id or status.state in (TaskState.QUEUED, TaskState.FAILED):
             log.warning("%s: owner %s says %s (%s); dropping it", a.task_id, speaker, status.state, status.robot)
             self.store_partial("aborted")
-            self.agent.release(f"owner gave it to {status.robot or 'nobody'}")
+            self.agent.release(f"owner gave it to {status.robot or 'nobody'}", keep_queue=True)
+
+    def give_back(self, q: Assignment, reason: str) -> None:
+        """Report a queued task (never started) failed to its owner, which auctions it again."""
+        ag = self.agent
+        body = list(q.task.body) if q.task else []
+        progress = TaskProgress(task_id=q.task_id, robot=ag.id, round=q.round, state=TaskState.FAILED, body=body,
+                                t=ag.now, reason=reason)  # fmt: skip
+        status = TaskStatus(task_id=q.task_id, state=TaskState.FAILED, station=q.owner, robot=ag.id, round=q.round,
+                            t=ag.now, reason=reason)  # fmt: skip
+        ag.node.publish(keys.PROGRESS, progress, subject=q.owner)
+        ag.node.publish(keys.TASK_STATUS, status)
 
     def on_transfer(self, msg: TaskTransfer) -> None:
         """The rest of a transferred task, from the robot whose transfer round we won."""

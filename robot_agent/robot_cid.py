@@ -8,6 +8,7 @@ a station, or the real task) from simulated time, battery and odometer, and beco
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import logging
 import math
@@ -111,6 +112,24 @@ class RobotCID:
             requirements=requirements,
             capabilities=self.capabilities,
         )
+
+    def bid_after(self, route: list[Point], battery: float, start: Point, goal: Point, requirements,
+                  first_leg: tuple[float, int] | None = None) -> BidResult:  # fmt: skip
+        """The BID for a task queued after the current one (queue depth 1).
+
+        One evaluation along the rest of the current task (``route``, from the pose to its goal), then the
+        three chained evaluations from that goal with the battery predicted there. dT and dB (so the BID)
+        include the rest of the current task; the legs are the queued task's own three.
+        """
+        rest = self.can_reach(route, battery, self.avg_speed, first_leg)
+        if not rest.ok:
+            reason = rest.reason or "the current task would use the battery up"
+            return BidResult(math.inf, math.inf, math.inf, (), f"cannot queue it: {reason}")
+        after = self.bid(route[-1], rest.final_battery, start, goal, requirements)
+        if not math.isfinite(after.value):
+            return after
+        dt, db = rest.dT + after.dT, rest.dB + after.dB
+        return dataclasses.replace(after, value=dt * db, dT=dt, dB=db)
 
     def route(self, points: list[Point], first_leg: tuple[float, int] | None = None) -> tuple[float, int] | None:
         """Length and segment count of the static path through ``points``, or None if a stretch is blocked.

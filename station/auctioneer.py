@@ -8,19 +8,27 @@ then messages to publish. Same events in, same effects out.
 Rules (docs/station.md has the full story):
 
 - Queued tasks are announced priority first, then FIFO; up to ``max_parallel`` rounds run at once.
-- A round collects bids until its deadline, or closes early once every live, free robot answered.
-- The lowest finite BID wins; ties go to the lower robot id. Late bids and bids for another round are ignored.
+- A round collects bids until its deadline, or closes early once every live robot with room answered.
+- Rounds that close in the same step are awarded jointly: the lowest (BID, robot) pair over all of them first,
+  then the lowest among the robots and rounds left, and so on (one award per robot at a time). With one
+  round, the lowest finite BID wins; ties go to the lower robot id. Late bids and bids for another round are
+  ignored; a bid made before the robot's plan changed (it accepted a task since) is stale and not used.
+- A round whose bidders all went to other rounds, or whose bids were all stale, is announced again at once
+  (no back-off), once this station's awards in flight are answered, so the robots bid from their new plans.
 - The award is re-sent until acknowledged; a decline or no acknowledgement moves to the next bidder; with
   none left, the task is queued again. No finite bid: queued again with exponential back-off, never dropped.
-- A robot holds at most one task: the station never awards a robot that it, another station or the robot
-  itself reports as holding a task, nor one it is already awarding; a robot declines a second award.
+- A robot holds at most ``robot_capacity`` tasks (default 2: the one under way and one queued after it, whose
+  BID the robot chains from the first one's goal): the station never awards a robot that it, another station
+  or the robot itself reports as holding that many, nor one it is already awarding; a full robot declines.
 - A transfer is a round run by the holding robot; the station follows it from what robots publish and keeps
   the record. A report for an older round is stale and answered with the authoritative TaskStatus.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import msgspec
@@ -64,6 +72,10 @@ class AuctionConfig:
     busy_ttl_s: float = 10.0
     #: After a restart, how long a holder may take to show up alive before its task is re-auctioned.
     recover_grace_s: float = 2.0
+    #: Tasks a robot may hold at once: 1 under way + queue depth (robots queue one task: 2). 1 = one task.
+    robot_capacity: int = 2
+    #: Award rounds that close in the same step jointly (False: each round on its own, in order).
+    joint: bool = True
 
     def backoff(self, no_bid_rounds: int) -> float:
         return min(self.backoff_base_s * 2 ** max(0, no_bid_rounds - 1), self.backoff_max_s)
@@ -158,15 +170,22 @@ class Auctioneer:
         self.station = station
         self.config = config or AuctionConfig()
         self.tasks: dict[str, TaskEntry] = {e.id: e for e in entries}
-        #: robot -> id of the task of ours it holds: an index, kept by ``_change``.
-        self._held_by: dict[str, str] = {e.robot: e.id for e in self.tasks.values() if e.held and e.robot}
+        #: robot -> ids of the tasks of ours it holds, oldest first: an index, kept by ``_change``.
+        self._held_by: dict[str, list[str]] = {}
+        for e in sorted(self.tasks.values(), key=lambda e: e.updated):
+            if e.held and e.robot:
+                self._held_by.setdefault(e.robot, []).append(e.id)
         #: Ids of the queued tasks: another index kept by ``_change``, so a bid costs no scan of all tasks.
         self._queued: set[str] = {e.id for e in self.tasks.values() if e.state == TaskState.QUEUED}
         self.rounds: dict[str, Round] = {}
         self.alive: set[str] = set()
-        #: Robots that another station, or the robot itself, reports as holding a task:
-        #: robot -> (task id, when heard). Owners repeat it, so a lost "completed" ages out.
-        self.busy_elsewhere: dict[str, tuple[str, float]] = {}
+        #: Tasks not ours that another station, or the robot itself, reports a robot holding:
+        #: robot -> {task id: when heard}. Owners repeat it, so a lost "completed" ages out.
+        self.busy_elsewhere: dict[str, dict[str, float]] = {}
+        #: robot -> when its plan last changed (it accepted a task): bids stamped before are stale.
+        self.plan_changed: dict[str, float] = {}
+        #: Tasks that lost a joint round: announced again once no award of ours is in flight.
+        self._rematch: set[str] = set()
         #: Robots calling for help: not expected to bid, never awarded.
         self.distressed: set[str] = set()
         self.now: float | None = None
@@ -177,6 +196,8 @@ class Auctioneer:
         self.grace_until: float | None = None
         self.counters = Counters()
         self._out: list[Effect] = []
+        #: Inside ``batch()``: events are taken in, decisions wait for the end of the batch.
+        self._batching = 0
 
     # Reading -----------------------------------------------------------------------------------------
     def take(self) -> list[Effect]:
@@ -189,19 +210,39 @@ class Auctioneer:
         return self.now if self.now is not None else 0.0
 
     def holder_of(self, robot: str) -> TaskEntry | None:
-        """The task of ours that ``robot`` holds, if any."""
-        task_id = self._held_by.get(robot)
-        return self.tasks[task_id] if task_id is not None else None
+        """The (first) task of ours that ``robot`` holds, if any."""
+        held = self._held_by.get(robot)
+        return self.tasks[held[0]] if held else None
+
+    def held_by(self, robot: str) -> list[TaskEntry]:
+        """Every task of ours that ``robot`` holds, oldest first."""
+        return [self.tasks[t] for t in self._held_by.get(robot, ())]
+
+    def load(self, robot: str) -> int:
+        """Tasks ``robot`` holds as far as we know: ours, and others' heard of recently."""
+        heard = self.busy_elsewhere.get(robot, {})
+        ttl = self.config.busy_ttl_s
+        others = sum(1 for task, t in heard.items() if task not in self.tasks and self.t - t <= ttl)
+        return len(self._held_by.get(robot, ())) + others
 
     def is_busy(self, robot: str) -> bool:
-        if self.holder_of(robot) is not None:
-            return True
-        heard = self.busy_elsewhere.get(robot)
-        return heard is not None and self.t - heard[1] <= self.config.busy_ttl_s
+        """No room for another task (``robot_capacity``)."""
+        return self.load(robot) >= max(1, self.config.robot_capacity)
 
     def queued(self) -> int:
         """Tasks waiting for a robot: queued, or in an open round."""
         return len(self._queued) + len(self.rounds)
+
+    @contextlib.contextmanager
+    def batch(self) -> Iterator[None]:
+        """Take in several events (a step's inputs) before deciding: rounds they complete close jointly."""
+        self._batching += 1
+        try:
+            yield
+        finally:
+            self._batching -= 1
+            if not self._batching:
+                self._pump()
 
     # Events ------------------------------------------------------------------------------------------
     def advance(self, t: float) -> None:
@@ -244,10 +285,7 @@ class Auctioneer:
     def robot_in_distress(self, robot: str, task_id: str | None, why: str) -> None:
         """A help call: the robot's task (ours) is given to another robot."""
         self.distressed.add(robot)
-        entry = self.tasks.get(task_id) if task_id else None
-        if entry is None or not (entry.held and entry.robot == robot):
-            entry = self.holder_of(robot)
-        if entry is not None and entry.held and entry.robot == robot:
+        for entry in self.held_by(robot):  # the task it works on and the one queued after it
             self._requeue_remaining(entry, f"robot {robot} called for help: {why}")
         for rnd in list(self.rounds.values()):
             if rnd.candidate == robot:
@@ -280,6 +318,7 @@ class Auctioneer:
         rnd = self.rounds.get(entry.id)
         if rnd is not None and rnd.round == ack.round and rnd.candidate == ack.robot and not rnd.collecting:
             if ack.accept:
+                self.plan_changed[ack.robot] = max(self.plan_changed.get(ack.robot, -math.inf), ack.t)
                 self._assigned(entry, rnd, ack.robot)
             else:
                 self.counters.declines += 1
@@ -303,21 +342,22 @@ class Auctioneer:
         if status.station == self.station and role == "station":
             return
         if status.robot and status.task_id not in self.tasks:
+            heard = self.busy_elsewhere.setdefault(status.robot, {})
             if status.state in HELD:
-                self.busy_elsewhere[status.robot] = (status.task_id, self.t)
-            elif self.busy_elsewhere.get(status.robot, ("",))[0] == status.task_id:
-                del self.busy_elsewhere[status.robot]
+                heard[status.task_id] = self.t
+            else:
+                heard.pop(status.task_id, None)
         if role == "robot" and status.task_id in self.tasks and status.robot:
             self._report(status.task_id, status.robot, status.round, status.state, None, status.reason)
         self._pump()
 
     def robot_info(self, info: RobotInfo) -> None:
-        """What a robot says of itself: the task it is committed to, if any."""
-        task = info.committed_task
-        if task and task not in self.tasks:
-            self.busy_elsewhere[info.robot] = (task, self.t)
-        elif not task and info.robot in self.busy_elsewhere:
-            del self.busy_elsewhere[info.robot]
+        """What a robot says of itself: the task it is committed to and the one queued after it, if any."""
+        tasks = {t for t in (info.committed_task, getattr(info, "queued_task", None)) if t and t not in self.tasks}
+        before = self.busy_elsewhere.get(info.robot, {})
+        if set(before) != tasks:
+            self.plan_changed[info.robot] = max(self.plan_changed.get(info.robot, -math.inf), info.t)
+        self.busy_elsewhere[info.robot] = dict.fromkeys(tasks, self.t)
         self._pump()
 
     def transfer_announced(self, ann: AuctionAnnouncement, robot: str) -> None:
@@ -331,16 +371,17 @@ class Auctioneer:
 
     # Rounds ------------------------------------------------------------------------------------------
     def _pump(self) -> None:
-        if self.now is None:
+        if self.now is None or self._batching:
             return
         if self.grace_until is not None and self.now >= self.grace_until:
             gone, self.unconfirmed, self.grace_until = sorted(self.unconfirmed - self.alive), set(), None
             for robot in gone:
                 self.robot_lost(robot, "gone while the station was down")
+        closing = []
         for rnd in list(self.rounds.values()):
             if rnd.collecting:
                 if self.now >= rnd.deadline + self.lag or self._everyone_answered(rnd):
-                    self._close(rnd)
+                    closing.append(rnd)
                 elif self._waiting(rnd) and self.now - rnd.last_announce >= self.config.announce_retry_s:
                     rnd.last_announce = self.now
                     self._out.append(Announce(rnd.announcement))
@@ -351,13 +392,18 @@ class Auctioneer:
                     self._award_next(rnd, f"no acknowledgement from {rnd.candidate} after {rnd.attempts} awards")
                 else:
                     self._send_award(rnd)
+        if closing:
+            self._close_all(closing)
         self._announce_due()
 
     def _announce_due(self) -> None:
         if not self._queued or len(self.rounds) >= self.config.max_parallel:
             return
+        in_flight = any(r.candidate is not None for r in self.rounds.values())
+        if not in_flight:
+            self._rematch.clear()
         due = sorted(
-            (e for e in map(self.tasks.get, self._queued) if e.not_before <= self.now),
+            (e for e in map(self.tasks.get, self._queued) if e.not_before <= self.now and e.id not in self._rematch),
             key=lambda e: (-e.priority, e.seq),
         )
         for entry in due:
@@ -394,13 +440,59 @@ class Auctioneer:
     def _everyone_answered(self, rnd: Round) -> bool:
         return bool(rnd.bids) and not self._waiting(rnd)
 
+    def _valid_bids(self, rnd: Round) -> list[tuple[float, str]]:
+        """Finite bids, best first, without those made before the bidder's plan changed."""
+        finite = [b for b in rnd.bids.values() if b.kind == BidKind.BID and math.isfinite(b.value)]
+        return sorted((b.value, b.robot) for b in finite if b.t > self.plan_changed.get(b.robot, -math.inf))
+
+    def _close_all(self, closing: list[Round]) -> None:
+        """Close the rounds due now; award them jointly (``joint``) or each on its own, in order."""
+        closing.sort(key=lambda r: (-self.tasks[r.task_id].priority, self.tasks[r.task_id].seq))
+        if not self.config.joint or len(closing) == 1:
+            for rnd in closing:
+                self._close(rnd)
+            return
+        for rnd in closing:
+            rnd.ranking = self._valid_bids(rnd)
+        order = {rnd.task_id: i for i, rnd in enumerate(closing)}
+        pairs = sorted((v, order[rnd.task_id], robot, rnd) for rnd in closing for v, robot in rnd.ranking)
+        taken: set[str] = set()
+        won: dict[str, str] = {}
+        for _v, _i, robot, rnd in pairs:
+            if rnd.task_id in won or robot in taken or not self._eligible(rnd, robot):
+                continue
+            won[rnd.task_id] = robot
+            taken.add(robot)
+        for rnd in closing:
+            robot = won.get(rnd.task_id)
+            if robot is not None:
+                rnd.ranking = [x for x in rnd.ranking if x[1] == robot] + [x for x in rnd.ranking if x[1] != robot]
+                self._award_next(rnd, "")
+            elif rnd.ranking or self._stale_only(rnd):
+                self._rematch_later(rnd, "its bidders went to other rounds" if rnd.ranking else "stale bids only")
+            else:
+                self._no_bid(self.tasks[rnd.task_id], rnd)
+
     def _close(self, rnd: Round) -> None:
-        finite = [(b.value, b.robot) for b in rnd.bids.values() if b.kind == BidKind.BID and math.isfinite(b.value)]
-        rnd.ranking = sorted(finite)
+        rnd.ranking = self._valid_bids(rnd)
         if not rnd.ranking:
-            self._no_bid(self.tasks[rnd.task_id], rnd)
+            if self._stale_only(rnd):
+                self._rematch_later(rnd, "stale bids only")
+            else:
+                self._no_bid(self.tasks[rnd.task_id], rnd)
             return
         self._award_next(rnd, "")
+
+    def _stale_only(self, rnd: Round) -> bool:
+        return any(b.kind == BidKind.BID and math.isfinite(b.value) for b in rnd.bids.values())
+
+    def _rematch_later(self, rnd: Round, why: str) -> None:
+        """Announce the task again without back-off, once the awards in flight are answered."""
+        entry = self.tasks[rnd.task_id]
+        del self.rounds[rnd.task_id]
+        entry.robot, entry.awarding, entry.not_before = None, False, self.t
+        self._rematch.add(entry.id)
+        self._change(entry, TaskState.QUEUED, f"round {rnd.round}: {why}; announced again when the awards are answered")
 
     def _eligible(self, rnd: Round, robot: str) -> bool:
         if robot in rnd.declined or robot not in self.alive or robot in self.distressed or self.is_busy(robot):
@@ -537,7 +629,7 @@ class Auctioneer:
         entry.round = max(entry.round, round_)
         entry.robot, entry.awarding = robot, False
         self._take_body(entry, body)
-        self.busy_elsewhere.pop(robot, None)
+        self.busy_elsewhere.get(robot, {}).pop(entry.id, None)
         if state == TaskState.COMPLETED:
             entry.progress = 1.0
             self._change(entry, TaskState.COMPLETED, f"{why}; finished")
@@ -565,10 +657,13 @@ class Auctioneer:
 
     def _change(self, entry: TaskEntry, state: TaskState, reason: str) -> None:
         entry.state, entry.reason, entry.updated = state, reason, self.t
-        for robot in [r for r, t in self._held_by.items() if t == entry.id and (r != entry.robot or not entry.held)]:
-            del self._held_by[robot]
-        if entry.held and entry.robot:
-            self._held_by[entry.robot] = entry.id
+        for robot, held in list(self._held_by.items()):
+            if entry.id in held and (robot != entry.robot or not entry.held):
+                held.remove(entry.id)
+                if not held:
+                    del self._held_by[robot]
+        if entry.held and entry.robot and entry.id not in self._held_by.get(entry.robot, ()):
+            self._held_by.setdefault(entry.robot, []).append(entry.id)
         if state == TaskState.QUEUED:
             self._queued.add(entry.id)
         else:

@@ -174,11 +174,12 @@ class StationServer:
                     self._ask_map()
                 while self._maps:
                     self._take_map(self._maps.popleft())
-                for item in self.node.inbox.drain():
-                    if self._gated(item):
-                        self.gate.hold(item)
-                    else:
-                        self._safely(self._handle, item)
+                with self.auction.batch():  # rounds answered by this drain close together
+                    for item in self.node.inbox.drain():
+                        if self._gated(item):
+                            self.gate.hold(item)
+                        else:
+                            self._safely(self._handle, item)
                 self._flush()
         finally:
             self.close()
@@ -294,8 +295,9 @@ class StationServer:
         # Inputs of this step are handled at this step's time, so what they cause is stamped with it.
         self.auction.lag = self.gate.lag(clock) if lockstep else 0.0
         self.auction.advance(clock.t)
-        for item in self.gate.release(clock) if lockstep else self.gate.release_all():
-            self._safely(self._handle, item)
+        with self.auction.batch():  # the step's inputs first; rounds they complete close together
+            for item in self.gate.release(clock) if lockstep else self.gate.release_all():
+                self._safely(self._handle, item)
         self.auction.clock(clock.t)
         t = self.auction.t
         if self._dock_suspects:

@@ -126,3 +126,5 @@ class RobotInfo(Message, kw_only=True):
     t: SimTime = 0.0
     #: Inputs the robot refused since it started, by "<topic>: <reason>" (malformed, impersonation, ...).
     rejected: Annotated[dict[str, Count], msgspec.Meta(max_length=256)] = {}
+    #: The task it won while committed and starts after ``committed_task`` (queue depth 1).
+    queued_task: TaskId | None = None

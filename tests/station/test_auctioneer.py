@@ -167,7 +167,10 @@ def test_robot_busy_with_another_station_is_skipped_and_not_waited_for():
     a.status_seen(TaskStatus(task_id="s2-0001", state=TaskState.ASSIGNED, station="s2", robot="r1"), "station", "s2")
     a.submitted(entry(1))
     a.take()
-    a.bid(bid("s1-0001", 1, "r2", 5.0))  # r1 busy: not waited for
+    a.bid(bid("s1-0001", 1, "r2", 5.0))  # r1 holds one task: it has room for a queued one, so it is waited for
+    assert not of(a.take(), SendAward)
+    a.status_seen(TaskStatus(task_id="s2-0002", state=TaskState.ASSIGNED, station="s2", robot="r1"), "station", "s2")
+    a.clock(0.1)  # r1 full now (capacity 2): not waited for any more
     assert of(a.take(), SendAward)[0].msg.robot == "r2"
 
 
@@ -244,3 +247,74 @@ def test_a_finished_task_stays_finished_whatever_arrives_late():
     a.progress(TaskProgress(task_id="s1-0001", robot="r1", round=1, state=TaskState.UNDERWAY))
     a.robot_lost("r1")
     assert a.tasks["s1-0001"].state == TaskState.COMPLETED and not of(a.take(), Changed)
+
+
+def test_rounds_closing_together_are_awarded_jointly_best_pair_first():
+    a = Auctioneer("s1", AuctionConfig(max_parallel=2))
+    for r in ("r1", "r2"):
+        a.robot_alive(r)
+    a.submitted(entry(1))
+    a.submitted(entry(2))
+    a.clock(0.0)
+    a.take()
+    # on its own, round 1 would go to r1 (1.0) and round 2 to r2 (5.0): 6.0 in all; jointly 1.1 + 0.5
+    with a.batch():  # one step's inputs
+        for task, r, v in (
+            ("s1-0001", "r1", 1.0),
+            ("s1-0001", "r2", 1.1),
+            ("s1-0002", "r1", 0.5),
+            ("s1-0002", "r2", 5.0),
+        ):
+            a.bid(bid(task, 1, r, v))
+    awards = {s.msg.task_id: s.msg.robot for s in of(a.take(), SendAward)}
+    assert awards == {"s1-0001": "r2", "s1-0002": "r1"}
+
+
+def test_a_round_that_lost_its_bidder_is_announced_again_after_the_ack_and_stale_bids_are_not_used():
+    a = Auctioneer("s1", AuctionConfig(max_parallel=2))
+    a.robot_alive("r1")
+    a.submitted(entry(1))
+    a.submitted(entry(2))
+    a.clock(0.0)
+    a.take()
+    with a.batch():
+        a.bid(bid("s1-0001", 1, "r1", 2.0))
+        a.bid(bid("s1-0002", 1, "r1", 1.0))
+    effects = a.take()
+    assert [s.msg.task_id for s in of(effects, SendAward)] == ["s1-0002"]
+    assert a.tasks["s1-0001"].state == TaskState.QUEUED and a.tasks["s1-0001"].not_before == 0.0
+    a.clock(0.1)
+    assert not of(a.take(), Announce), "not while r1's award is unanswered: its bid would be stale"
+    a.ack(AwardAck(auction_id="s1-0002/r1", round=1, robot="r1", accept=True, t=0.1))
+    (ann,) = of(a.take(), Announce)
+    assert ann.msg.auction_id == "s1-0001/r2"
+    a.bid(bid("s1-0001", 2, "r1", 2.0, t=0.1))  # made in the step it accepted: before the new plan
+    effects = a.take()
+    assert not of(effects, SendAward) and [x.msg.auction_id for x in of(effects, Announce)] == ["s1-0001/r3"]
+    a.ack(AwardAck(auction_id="s1-0002/r1", round=1, robot="r1", accept=True, t=0.1))  # a repeat changes nothing
+    a.clock(0.2)
+    assert not of(a.take(), Announce)
+    a.bid(bid("s1-0001", 3, "r1", 3.0, t=0.2))  # chained after s1-0002: r1 has room for one more
+    (award,) = of(a.take(), SendAward)
+    assert award.msg.robot == "r1" and award.msg.task_id == "s1-0001"
+    a.ack(AwardAck(auction_id=award.msg.auction_id, round=award.msg.round, robot="r1", accept=True, t=0.2))
+    assert [e.id for e in a.held_by("r1")] == ["s1-0002", "s1-0001"] and a.is_busy("r1")
+    a.submitted(entry(3))
+    (ann,) = of(a.take(), Announce)
+    assert ann.msg.task.id == "s1-0003" and not a.rounds["s1-0003"].expected, "a full robot is not waited for"
+    a.robot_in_distress("r1", "s1-0002", "stuck")
+    assert not a.held_by("r1"), "both its tasks go back: the one under way and the one queued after it"
+    assert {a.tasks[t].state for t in ("s1-0001", "s1-0002")} <= {TaskState.QUEUED, TaskState.AUCTIONING}
+
+
+def test_one_task_at_a_time_with_capacity_one():
+    a = Auctioneer("s1", AuctionConfig(max_parallel=2, robot_capacity=1))
+    a.robot_alive("r1")
+    a.submitted(entry(1))
+    a.clock(0.0)
+    a.take()
+    a.bid(bid("s1-0001", 1, "r1", 1.0))
+    a.ack(AwardAck(auction_id="s1-0001/r1", round=1, robot="r1", accept=True))
+    a.submitted(entry(2))
+    a.take()
+    assert a.is_busy("r1") and not a.rounds["s1-0002"].expected
