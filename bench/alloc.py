@@ -1,12 +1,13 @@
 """Allocation quality of a few `btfleet run`s, fast: path-model distance and makespan over (a) the optimum.
 
-    python bench/alloc.py --cells 2x2,3x2,3x3 --out /tmp/alloc [--jobs 2] [--cid-arch default]
+    PYTHONPATH=$PWD python bench/alloc.py --cells 2x2,3x2,3x3 --out /tmp/alloc [--jobs 2] [--cid-arch default]
 
 Runs each cell (`btfleet run --lockstep --seed S`, synthetic CID unless `--cid-from`), then scores it as
 `btfleet experiment paper` does (robot_agent.experiments.baselines: the fleet's routes in completion order
 on static-map path lengths, over the Hungarian / OR-tools optimum). Existing results under --out are
 reused (`--fresh` to run again). Prints one line per cell and the means; the experiment itself is the
-reference, this is for trying allocation changes quickly.
+reference, this is for trying allocation changes quickly. The runs use the checkout ``protocol`` is
+imported from (PYTHONPATH), so another checkout on PYTHONPATH gives its baseline.
 """
 
 from __future__ import annotations
@@ -15,13 +16,10 @@ import argparse
 import json
 import math
 import shutil
-import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from protocol.launch.experiment import tables  # noqa: E402
-from protocol.launch.experiment.runs import RunSpec, run_all  # noqa: E402
+from protocol.launch.experiment import tables
+from protocol.launch.experiment.runs import RunSpec, run_all
 
 
 def _load_map():

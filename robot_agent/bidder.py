@@ -97,8 +97,14 @@ class Bidder:
         return out
 
     def _take_awards(self):
+        """This step's awards, the one we bid least for first: with several stations awarding at once, the
+        robot takes its best one rather than whichever arrived first."""
         out, self.awards = self.awards, []
-        return out
+        return sorted(out, key=self._our_value)
+
+    def _our_value(self, award: Award) -> float:
+        seen = self.answered.get(award.auction_id)
+        return seen[1].value if seen is not None else math.inf
 
     # Bids -------------------------------------------------------------------------------------------
     def _answer(self, ann: AuctionAnnouncement, busy: str | None, after=None) -> None:
@@ -117,6 +123,7 @@ class Bidder:
         result = None
         h = ann.task
         start, goal = (h.start.x, h.start.y), (h.goal.x, h.goal.y)
+        before = 0.0
         if busy is not None:
             value, kind, reason, evaluations = math.inf, BidKind.CANNOT, busy, []
         else:
@@ -127,6 +134,9 @@ class Bidder:
                 result = ag.cid.bid((pose.x, pose.y), battery, start, goal, h.requirements)
             value, kind, reason = result.value, result.kind, result.reason
             evaluations = result.evaluations if result.legs and math.isfinite(result.dB) else []
+            if evaluations:
+                rest = result.dT - sum(leg.dT for leg in result.legs)
+                before = max(rest, 0.0) if math.isfinite(rest) else 0.0
         bid = Bid(
             auction_id=ann.auction_id,
             round=ann.round,
@@ -138,6 +148,7 @@ class Bidder:
             battery_pct=battery,
             reason=reason,
             t=ag.now,
+            dT_before_min=before,
         )
         self.answered[ann.auction_id] = (ann, bid, result, basis)
         while len(self.answered) > MEMORY:

@@ -396,9 +396,14 @@ class Auctioneer:
             self._close_all(closing)
         self._announce_due()
 
+    def _room(self, robot: str) -> bool:
+        return not self.is_busy(robot) and robot not in self.distressed
+
     def _announce_due(self) -> None:
         if not self._queued or len(self.rounds) >= self.config.max_parallel:
             return
+        if not any(self._room(r) for r in self.alive):
+            return  # every robot is full (or none is alive): the next one with room hears at once
         in_flight = any(r.candidate is not None for r in self.rounds.values())
         if not in_flight:
             self._rematch.clear()
@@ -423,7 +428,7 @@ class Auctioneer:
             deadline=deadline,
             t=self.now,
         )
-        expected = frozenset(r for r in self.alive if not self.is_busy(r) and r not in self.distressed)
+        expected = frozenset(r for r in self.alive if self._room(r))
         self.rounds[entry.id] = Round(entry.id, entry.round, deadline, ann, expected, last_announce=self.now)
         self.counters.rounds += 1
         self._change(entry, TaskState.AUCTIONING, f"round {entry.round} announced, bids due at {deadline:g}")
@@ -455,10 +460,12 @@ class Auctioneer:
         for rnd in closing:
             rnd.ranking = self._valid_bids(rnd)
         order = {rnd.task_id: i for i, rnd in enumerate(closing)}
-        pairs = sorted((v, order[rnd.task_id], robot, rnd) for rnd in closing for v, robot in rnd.ranking)
+        reach = self._reach_keys(closing)
+        pairs = sorted((reach(rnd, robot, v), v, order[rnd.task_id], robot, rnd) for rnd in closing
+                       for v, robot in rnd.ranking)  # fmt: skip
         taken: set[str] = set()
         won: dict[str, str] = {}
-        for _v, _i, robot, rnd in pairs:
+        for _k, _v, _i, robot, rnd in pairs:
             if rnd.task_id in won or robot in taken or not self._eligible(rnd, robot):
                 continue
             won[rnd.task_id] = robot
@@ -472,6 +479,17 @@ class Auctioneer:
                 self._rematch_later(rnd, "its bidders went to other rounds" if rnd.ranking else "stale bids only")
             else:
                 self._no_bid(self.tasks[rnd.task_id], rnd)
+
+    @staticmethod
+    def _reach_keys(closing: list[Round]):
+        """What orders the pairs of a joint close: the predicted minutes until the robot reaches the task's
+        start (the rest of its current task, then the first leg of its BID), when every bid carries its
+        legs. A task's own legs are the same whoever does it, so they should not decide between tasks;
+        within one task this ranks robots as their BIDs do. Without legs: the BID."""
+        bids = [rnd.bids[robot] for rnd in closing for _v, robot in rnd.ranking]
+        if not bids or not all(b.evaluations for b in bids):
+            return lambda rnd, robot, value: value
+        return lambda rnd, robot, value: rnd.bids[robot].dT_before_min + rnd.bids[robot].evaluations[0].dT
 
     def _close(self, rnd: Round) -> None:
         rnd.ranking = self._valid_bids(rnd)

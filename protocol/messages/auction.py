@@ -60,6 +60,9 @@ class Bid(Message, kw_only=True):
     battery_pct: Percent
     reason: str = ""
     t: SimTime = 0.0
+    #: Minutes of the robot's current task still to go before this one could start (a bid for its queue,
+    #: chained from that task's goal; ``value`` includes them): 0 for a free robot.
+    dT_before_min: Annotated[float, msgspec.Meta(ge=0)] = 0.0
 
 
 class Award(Message, kw_only=True):

@@ -300,11 +300,12 @@ def test_a_round_that_lost_its_bidder_is_announced_again_after_the_ack_and_stale
     a.ack(AwardAck(auction_id=award.msg.auction_id, round=award.msg.round, robot="r1", accept=True, t=0.2))
     assert [e.id for e in a.held_by("r1")] == ["s1-0002", "s1-0001"] and a.is_busy("r1")
     a.submitted(entry(3))
+    assert not of(a.take(), Announce), "every robot is full: nothing to announce yet"
+    a.progress(TaskProgress(task_id="s1-0002", robot="r1", round=1, state=TaskState.COMPLETED))
     (ann,) = of(a.take(), Announce)
-    assert ann.msg.task.id == "s1-0003" and not a.rounds["s1-0003"].expected, "a full robot is not waited for"
-    a.robot_in_distress("r1", "s1-0002", "stuck")
-    assert not a.held_by("r1"), "both its tasks go back: the one under way and the one queued after it"
-    assert {a.tasks[t].state for t in ("s1-0001", "s1-0002")} <= {TaskState.QUEUED, TaskState.AUCTIONING}
+    assert ann.msg.task.id == "s1-0003" and ann.msg.t == 0.2, "announced as soon as r1 has room again"
+    a.robot_in_distress("r1", "s1-0001", "stuck")
+    assert not a.held_by("r1") and a.tasks["s1-0001"].state == TaskState.QUEUED
 
 
 def test_one_task_at_a_time_with_capacity_one():
@@ -316,5 +317,21 @@ def test_one_task_at_a_time_with_capacity_one():
     a.bid(bid("s1-0001", 1, "r1", 1.0))
     a.ack(AwardAck(auction_id="s1-0001/r1", round=1, robot="r1", accept=True))
     a.submitted(entry(2))
-    a.take()
-    assert a.is_busy("r1") and not a.rounds["s1-0002"].expected
+    assert a.is_busy("r1") and not of(a.take(), Announce)
+
+
+def test_distress_gives_back_both_tasks_of_a_robot():
+    a = Auctioneer("s1", AuctionConfig(max_parallel=2))
+    a.robot_alive("r1")
+    a.robot_alive("r2")
+    for n in (1, 2):
+        a.submitted(entry(n))
+        a.clock(0.1 * n)
+        (ann,) = of(a.take(), Announce)
+        a.bid(bid(ann.msg.task.id, ann.msg.round, "r1", 1.0, t=0.1 * n))
+        a.bid(bid(ann.msg.task.id, ann.msg.round, "r2", 9.0, t=0.1 * n))
+        a.ack(AwardAck(auction_id=ann.msg.auction_id, round=ann.msg.round, robot="r1", accept=True, t=0.1 * n))
+    assert len(a.held_by("r1")) == 2
+    a.robot_in_distress("r1", "s1-0001", "stuck")
+    assert not a.held_by("r1")
+    assert {a.tasks[t].state for t in ("s1-0001", "s1-0002")} == {TaskState.AUCTIONING}
