@@ -9,9 +9,12 @@ Rules (docs/station.md has the full story):
 
 - Queued tasks are announced priority first, then FIFO; up to ``max_parallel`` rounds run at once.
 - A round collects bids until its deadline, or closes early once every live robot with room answered.
-- Rounds that close in the same step are awarded jointly: the lowest (BID, robot) pair over all of them first,
-  then the lowest among the robots and rounds left, and so on (one award per robot at a time). With one
-  round, the lowest finite BID wins; ties go to the lower robot id. Late bids and bids for another round are
+- Queued tasks are not announced while every live robot is full (or none is alive): the first one with room
+  hears at once, without back-off.
+- Rounds that close in the same step are awarded jointly: the pair whose robot reaches the task start soonest
+  (the rest of its current task plus its BID's first leg) over all of them first, then the best among the
+  robots and rounds left, and so on (one award per robot at a time). With one round, the lowest finite BID
+  wins; ties go to the lower robot id. Late bids and bids for another round are
   ignored; a bid made before the robot's plan changed (it accepted a task since) is stale and not used.
 - A round whose bidders all went to other rounds, or whose bids were all stale, is announced again at once
   (no back-off), once this station's awards in flight are answered, so the robots bid from their new plans.
@@ -264,8 +267,13 @@ class Auctioneer:
         self._pump()
 
     def robot_alive(self, robot: str) -> None:
+        """A robot joined: open rounds wait for its answer too (robots join one by one at the start)."""
         self.alive.add(robot)
         self.unconfirmed.discard(robot)
+        if self._room(robot):
+            for rnd in self.rounds.values():
+                if rnd.collecting:
+                    rnd.expected |= {robot}
         self._pump()
 
     def robot_lost(self, robot: str, why: str = "liveliness lost") -> None:

@@ -335,3 +335,14 @@ def test_distress_gives_back_both_tasks_of_a_robot():
     a.robot_in_distress("r1", "s1-0001", "stuck")
     assert not a.held_by("r1")
     assert {a.tasks[t].state for t in ("s1-0001", "s1-0002")} == {TaskState.AUCTIONING}
+
+
+def test_a_robot_that_joins_while_a_round_is_open_is_waited_for():
+    a = auctioneer(("r1",))
+    a.submitted(entry(1))
+    a.take()
+    a.robot_alive("r2")
+    a.bid(bid("s1-0001", 1, "r1", 5.0))
+    assert not of(a.take(), SendAward), "r2 joined after the announcement: its answer is awaited"
+    a.bid(bid("s1-0001", 1, "r2", 1.0))
+    assert of(a.take(), SendAward)[0].msg.robot == "r2"
