@@ -102,9 +102,14 @@ class Bidder:
         out, self.awards = self.awards, []
         return sorted(out, key=self._our_value)
 
-    def _our_value(self, award: Award) -> float:
+    def _our_value(self, award: Award) -> tuple[float, float]:
+        """When we would reach the task's start (as stations rank joint rounds), then the BID."""
         seen = self.answered.get(award.auction_id)
-        return seen[1].value if seen is not None else math.inf
+        if seen is None:
+            return (math.inf, math.inf)
+        bid = seen[1]
+        reach = bid.dT_before_min + bid.evaluations[0].dT if bid.evaluations else bid.value
+        return (reach, bid.value)
 
     # Bids -------------------------------------------------------------------------------------------
     def _answer(self, ann: AuctionAnnouncement, busy: str | None, after=None) -> None:

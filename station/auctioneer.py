@@ -523,6 +523,8 @@ class Auctioneer:
     def _eligible(self, rnd: Round, robot: str) -> bool:
         if robot in rnd.declined or robot not in self.alive or robot in self.distressed or self.is_busy(robot):
             return False
+        if rnd.bids and robot in rnd.bids and rnd.bids[robot].t <= self.plan_changed.get(robot, -math.inf):
+            return False  # its plan changed since it bid (it accepted another task): the bid is stale
         return not any(o is not rnd and o.candidate == robot for o in self.rounds.values())
 
     def _award_next(self, rnd: Round, why: str) -> None:
@@ -536,8 +538,15 @@ class Auctioneer:
                 self._change(entry, TaskState.AUCTIONING, f"{why}; {reason}" if why else reason)
                 self._send_award(rnd)
                 return
+        reason = f"{why}; no bidder of round {rnd.round} left" if why else "no eligible bidder"
+        if entry.no_bid_rounds == 0 and rnd.ranking:
+            # its bidders took other tasks since: they bid again from their new plans, without back-off
+            # (once: a second such round in a row backs off as usual)
+            entry.no_bid_rounds = 1
+            self._rematch_later(rnd, reason)
+            return
         del self.rounds[rnd.task_id]
-        self._requeue(entry, f"{why}; no bidder of round {rnd.round} left" if why else "no eligible bidder", 1)
+        self._requeue(entry, reason, 1)
 
     def _send_award(self, rnd: Round) -> None:
         rnd.attempts += 1

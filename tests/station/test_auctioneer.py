@@ -141,9 +141,14 @@ def test_everyone_declines_means_a_new_round():
     a.take()
     a.bid(bid("s1-0001", 1, "r1", 1.0))
     a.ack(ack("s1-0001", 1, "r1", accept=False))
-    assert a.tasks["s1-0001"].state == TaskState.QUEUED
-    a.clock(1.0)
-    assert of(a.take(), Announce)[0].msg.round == 2
+    assert of(a.take(), Announce)[0].msg.round == 2, "the first time at once (plans change: bid again)"
+    a.bid(bid("s1-0001", 2, "r1", 1.0))
+    a.ack(ack("s1-0001", 2, "r1", accept=False))
+    assert a.tasks["s1-0001"].state == TaskState.QUEUED, "a second time in a row backs off"
+    a.clock(1.9)
+    assert not of(a.take(), Announce)
+    a.clock(2.0)
+    assert of(a.take(), Announce)[0].msg.round == 3
 
 
 def test_priority_first_then_fifo_and_one_robot_one_task():
