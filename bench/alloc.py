@@ -56,7 +56,7 @@ def main() -> None:
             cid_arch=args.cid_arch,
             cid_from=args.cid_from,
             sim_time_limit_s=400 + 300 * nt,
-        )  # fmt: skip
+        )
         for nr, nt in cells
     ]
     results = run_all(specs, args.jobs, lambda r: print(f"  ran {r.spec.label}: exit {r.returncode}"), reuse=True)

@@ -62,8 +62,9 @@ def test_station_auctions_two_tasks_to_two_robots(start_world, start_robot, spaw
     assert {d.robot for d in dock_requests} == {"r1", "r2"}, "both robots asked the station for a dock"
 
 
-def test_a_committed_robot_queues_the_next_task_and_starts_it_when_done(start_world, start_robot, spawn,
-                                                                       router_endpoint, fleet, tmp_path, make_node):  # fmt: skip
+def test_a_committed_robot_queues_the_next_task_and_starts_it_when_done(
+    start_world, start_robot, spawn, router_endpoint, fleet, tmp_path, make_node
+):
     start_world("--expect", "2")
     station = spawn(btfleet_cmd("station", "--fleet", fleet, "--connect", router_endpoint, "--id", "s1", "--pose",
                                 "1,4,0", "--docks", "1", "--db", str(tmp_path / "s1.db")))  # fmt: skip
