@@ -33,6 +33,8 @@ log = logging.getLogger("btfleet.robot.bidder")
 
 #: Announcements remembered (for repeats) before the oldest are forgotten.
 MEMORY = 512
+#: Simulated seconds a free robot may hold an award back while a round it bid better for is open.
+HOLD_S = 0.5
 
 
 @dataclass
@@ -44,6 +46,8 @@ class Bidder:
     answered: dict[str, tuple[AuctionAnnouncement, Bid, BidResult | None, str | None]] = field(default_factory=dict)
     #: auction id -> (accepted, reason)
     decided: dict[str, tuple[bool, str]] = field(default_factory=dict)
+    #: auction id -> when its award first came (an award held back waits at most HOLD_S)
+    _award_seen: dict[str, float] = field(default_factory=dict)
     bids_sent: int = 0
 
     # Inbox -----------------------------------------------------------------------------------------
@@ -58,12 +62,35 @@ class Bidder:
 
     # NegotiateTask -----------------------------------------------------------------------------------
     def negotiate(self) -> int:
-        """Bid on what was announced, take the first acceptable award. Always SUCCESS (seed 3.2.1)."""
+        """Bid on what was announced, take the best acceptable award. Always SUCCESS (seed 3.2.1).
+
+        An award is held back (not answered) for up to ``HOLD_S`` while a round we bid better for is still
+        open: stations close a step or two apart, and the robot should take its best task, not the first.
+        """
         for ann, _role in self._take_announcements():
             self._answer(ann, None)
+        held = []
         for award in self._take_awards():
-            self._decide(award, None)
+            if self.agent.assignment is None and self._better_pending(award):
+                held.append(award)
+            else:
+                self._decide(award, None)
+        self.awards = held + self.awards
         return SUCCESS
+
+    def _better_pending(self, award: Award) -> bool:
+        ag = self.agent
+        first = self._award_seen.setdefault(award.auction_id, ag.now)
+        if award.auction_id in self.decided or ag.now - first >= HOLD_S:
+            return False
+        mine = self._our_value(award)
+        for aid, (ann, bid, _result, basis) in reversed(self.answered.items()):
+            if ann.deadline + HOLD_S < ag.now:
+                break  # older rounds are closed (announcements are answered in order)
+            other = aid != award.auction_id and aid not in self.decided and basis is None
+            if other and bid.kind == BidKind.BID and self._key(bid) < mine:
+                return True
+        return False
 
     def flush(self, why: str, helping: bool = False) -> None:
         """Answer what the tree did not negotiate this tick: CANNOT bids and declines with ``why``.
@@ -103,11 +130,12 @@ class Bidder:
         return sorted(out, key=self._our_value)
 
     def _our_value(self, award: Award) -> tuple[float, float]:
-        """When we would reach the task's start (as stations rank joint rounds), then the BID."""
         seen = self.answered.get(award.auction_id)
-        if seen is None:
-            return (math.inf, math.inf)
-        bid = seen[1]
+        return self._key(seen[1]) if seen is not None else (math.inf, math.inf)
+
+    @staticmethod
+    def _key(bid: Bid) -> tuple[float, float]:
+        """When we would reach the task's start (as stations rank joint rounds), then the BID."""
         reach = bid.dT_before_min + bid.evaluations[0].dT if bid.evaluations else bid.value
         return (reach, bid.value)
 
@@ -179,6 +207,7 @@ class Bidder:
         why = self._refusal(award, busy)
         accept = why is None
         self.decided[award.auction_id] = (accept, why or "")
+        self._award_seen.pop(award.auction_id, None)
         while len(self.decided) > MEMORY:
             self.decided.pop(next(iter(self.decided)))
         if accept and ag.assignment is not None:
