@@ -80,6 +80,9 @@ def robot(
     check_period: Annotated[
         float, typer.Option("--check-period", help="CanContinue/CanReturn refresh, sim s.", min=0)
     ] = 1.0,
+    queue_depth: Annotated[
+        int, typer.Option("--queue-depth", help="Tasks to queue after the one under way (0 or 1).", min=0, max=1)
+    ] = 1,
     stuck_s: Annotated[
         float, typer.Option("--stuck-after", help="No 0.5 m of progress for this long: call help.", min=1)
     ] = 30.0,
@@ -135,6 +138,7 @@ def robot(
         retrain_min_rows=retrain_min_rows,
         retrain_epochs=retrain_epochs,
         check_period_s=check_period,
+        queue_depth=queue_depth,
         stuck_s=stuck_s,
         seed=seed,
     )

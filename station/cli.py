@@ -46,6 +46,13 @@ def station(
     max_rounds: Annotated[
         int, typer.Option("--max-rounds", help="Fail a task after N rounds (0: never).", min=0, max=1_000_000)
     ] = 0,
+    robot_capacity: Annotated[
+        int,
+        typer.Option("--robot-capacity", help="Tasks a robot may hold: 1 under way + queued (1: one).", min=1, max=2),
+    ] = 2,
+    joint: Annotated[
+        bool, typer.Option("--joint/--no-joint", help="Award rounds that close in the same step jointly.")
+    ] = True,
     sync: Annotated[str, typer.Option("--sync", help="SQLite synchronous mode: FULL or NORMAL.")] = "FULL",
     lease_ms: Annotated[int | None, typer.Option("--lease-ms", help="Zenoh transport lease (ms).")] = None,
     fleet: options.Fleet = "default",
@@ -98,6 +105,8 @@ def station(
                 backoff_max_s=backoff_max,
                 max_parallel=max_parallel,
                 max_rounds=max_rounds,
+                robot_capacity=robot_capacity,
+                joint=joint,
             ),
             sync=sync,
         )
