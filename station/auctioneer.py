@@ -10,7 +10,7 @@ Rules (docs/station.md has the full story):
 - Queued tasks are announced priority first, then FIFO; up to ``max_parallel`` rounds run at once.
 - A round collects bids until its deadline, or closes early once every live robot with room answered.
 - Queued tasks are not announced while every live robot is full (or none is alive): the first one with room
-  hears at once, without back-off.
+  hears at once, without back-off. A robot calling for help is not full: its bid says it works again.
 - Rounds that close in the same step are awarded jointly: the pair whose robot reaches the task start soonest
   (the rest of its current task plus its BID's first leg) over all of them first, then the best among the
   robots and rounds left, and so on (one award per robot at a time). With one round, the lowest finite BID
@@ -410,8 +410,10 @@ class Auctioneer:
     def _announce_due(self) -> None:
         if not self._queued or len(self.rounds) >= self.config.max_parallel:
             return
-        if not any(self._room(r) for r in self.alive):
-            return  # every robot is full (or none is alive): the next one with room hears at once
+        if all(self.is_busy(r) for r in self.alive):
+            # every robot is full (or none is alive): the next one with room hears at once. A robot calling
+            # for help counts as having room: its bid is how it says it works again.
+            return
         in_flight = any(r.candidate is not None for r in self.rounds.values())
         if not in_flight:
             self._rematch.clear()

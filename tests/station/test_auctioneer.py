@@ -310,7 +310,7 @@ def test_a_round_that_lost_its_bidder_is_announced_again_after_the_ack_and_stale
     (ann,) = of(a.take(), Announce)
     assert ann.msg.task.id == "s1-0003" and ann.msg.t == 0.2, "announced as soon as r1 has room again"
     a.robot_in_distress("r1", "s1-0001", "stuck")
-    assert not a.held_by("r1") and a.tasks["s1-0001"].state == TaskState.QUEUED
+    assert not a.held_by("r1") and a.tasks["s1-0001"].state in (TaskState.QUEUED, TaskState.AUCTIONING)
 
 
 def test_one_task_at_a_time_with_capacity_one():
@@ -351,3 +351,13 @@ def test_a_robot_that_joins_while_a_round_is_open_is_waited_for():
     assert not of(a.take(), SendAward), "r2 joined after the announcement: its answer is awaited"
     a.bid(bid("s1-0001", 1, "r2", 1.0))
     assert of(a.take(), SendAward)[0].msg.robot == "r2"
+
+
+def test_a_fleet_of_robots_calling_for_help_still_hears_announcements():
+    a = auctioneer(("r1",))
+    a.robot_in_distress("r1", None, "stuck")
+    a.submitted(entry(1))
+    assert len(of(a.take(), Announce)) == 1  # nobody is expected, but r1's bid would say it works again
+    a.bid(bid("s1-0001", 1, "r1", 1.0))
+    a.clock(2.0)
+    assert of(a.take(), SendAward)[0].msg.robot == "r1"
