@@ -7,7 +7,11 @@ Announcements and awards are queued as they are drained from the inbox and decid
   with the reason when the BID is infinite; it accepts the first acceptable award, acknowledges it
   and commits, and declines the others.
 * ``flush`` (after every tick) answers what NegotiateTask did not see this tick, because the robot is
-  committed or calling for help: CANNOT bids and declined awards, each with its reason.
+  committed or calling for help: CANNOT bids and declined awards, each with its reason. A committed robot
+  with an empty queue (queue depth 1, like Open-RMF's task queues) instead bids for a station's task to
+  do next: its BID chains from the current task's goal with the battery predicted there, and dT includes
+  the rest of the current task. It accepts such an award into its queue only if that bid was made with
+  the plan it has now; the queued task starts after NotifyFinish.
 
 A repeated announcement or award gets the same answer as before, so lost messages are harmless.
 """
@@ -29,6 +33,8 @@ log = logging.getLogger("btfleet.robot.bidder")
 
 #: Announcements remembered (for repeats) before the oldest are forgotten.
 MEMORY = 512
+#: Simulated seconds a free robot may hold an award back while a round it bid better for is open.
+HOLD_S = 0.5
 
 
 @dataclass
@@ -36,10 +42,12 @@ class Bidder:
     agent: object
     pending: list[tuple[AuctionAnnouncement, str]] = field(default_factory=list)
     awards: list[Award] = field(default_factory=list)
-    #: auction id -> (announcement, our Bid, the CID result)
-    answered: dict[str, tuple[AuctionAnnouncement, Bid, BidResult | None]] = field(default_factory=dict)
+    #: auction id -> (announcement, our Bid, the CID result, the task the bid was chained after or None)
+    answered: dict[str, tuple[AuctionAnnouncement, Bid, BidResult | None, str | None]] = field(default_factory=dict)
     #: auction id -> (accepted, reason)
     decided: dict[str, tuple[bool, str]] = field(default_factory=dict)
+    #: auction id -> when its award first came (an award held back waits at most HOLD_S)
+    _award_seen: dict[str, float] = field(default_factory=dict)
     bids_sent: int = 0
 
     # Inbox -----------------------------------------------------------------------------------------
@@ -54,16 +62,39 @@ class Bidder:
 
     # NegotiateTask -----------------------------------------------------------------------------------
     def negotiate(self) -> int:
-        """Bid on what was announced, take the first acceptable award. Always SUCCESS (seed 3.2.1)."""
+        """Bid on what was announced, take the best acceptable award. Always SUCCESS (seed 3.2.1).
+
+        An award is held back (not answered) for up to ``HOLD_S`` while a round we bid better for is still
+        open: stations close a step or two apart, and the robot should take its best task, not the first.
+        """
         anns = self._take_announcements()
         self.agent.cid.prefetch(
             [(a.task.start.x, a.task.start.y) for a, _role in anns if a.auction_id not in self.answered]
         )
         for ann, _role in anns:
             self._answer(ann, None)
+        held = []
         for award in self._take_awards():
-            self._decide(award, None)
+            if self.agent.assignment is None and self._better_pending(award):
+                held.append(award)
+            else:
+                self._decide(award, None)
+        self.awards = held + self.awards
         return SUCCESS
+
+    def _better_pending(self, award: Award) -> bool:
+        ag = self.agent
+        first = self._award_seen.setdefault(award.auction_id, ag.now)
+        if award.auction_id in self.decided or ag.now - first >= HOLD_S:
+            return False
+        mine = self._our_value(award)
+        for aid, (ann, bid, _result, basis) in reversed(self.answered.items()):
+            if ann.deadline + HOLD_S < ag.now:
+                break  # older rounds are closed (announcements are answered in order)
+            other = aid != award.auction_id and aid not in self.decided and basis is None
+            if other and bid.kind == BidKind.BID and self._key(bid) < mine:
+                return True
+        return False
 
     def flush(self, why: str, helping: bool = False) -> None:
         """Answer what the tree did not negotiate this tick: CANNOT bids and declines with ``why``.
@@ -71,25 +102,54 @@ class Bidder:
         While calling for help the robot stays silent to announcements: stations take any bid as a sign
         that it works again (docs/station.md, robot flow 8). Awards are still declined.
         """
-        for ann, _role in self._take_announcements():
-            if not helping:
+        queue = self._queue_open() and not helping
+        for ann, role in self._take_announcements():
+            if queue and role == "station":
+                self._answer(ann, None, after=self.agent.assignment)
+            elif not helping:
                 self._answer(ann, why)
         for award in self._take_awards():
-            self._decide(award, why)
+            self._decide(award, None if queue and self._chained_on_current(award) else why)
+
+    def _queue_open(self) -> bool:
+        """Committed to a task it can finish, with room in its queue: it may bid for the next one."""
+        ag = self.agent
+        a = ag.assignment
+        return (a is not None and a.task is not None and ag.queue_depth > 0 and ag.queued is None
+                and ag.transfer.round is None and ag._cannot_continue != a.auction_id)  # fmt: skip
+
+    def _chained_on_current(self, award: Award) -> bool:
+        seen = self.answered.get(award.auction_id)
+        a = self.agent.assignment
+        return seen is not None and a is not None and seen[3] == a.auction_id and seen[1].kind == BidKind.BID
 
     def _take_announcements(self):
         out, self.pending = self.pending, []
         return out
 
     def _take_awards(self):
+        """This step's awards, the one we bid least for first: with several stations awarding at once, the
+        robot takes its best one rather than whichever arrived first."""
         out, self.awards = self.awards, []
-        return out
+        return sorted(out, key=self._our_value)
+
+    def _our_value(self, award: Award) -> tuple[float, float]:
+        seen = self.answered.get(award.auction_id)
+        return self._key(seen[1]) if seen is not None else (math.inf, math.inf)
+
+    @staticmethod
+    def _key(bid: Bid) -> tuple[float, float]:
+        """When we would reach the task's start (as stations rank joint rounds), then the BID."""
+        reach = bid.dT_before_min + bid.evaluations[0].dT if bid.evaluations else bid.value
+        return (reach, bid.value)
 
     # Bids -------------------------------------------------------------------------------------------
-    def _answer(self, ann: AuctionAnnouncement, busy: str | None) -> None:
+    def _answer(self, ann: AuctionAnnouncement, busy: str | None, after=None) -> None:
+        """Bid from the pose (free), chained ``after`` the current assignment (queueing), or CANNOT (``busy``)."""
         ag = self.agent
         before = self.answered.get(ann.auction_id)
-        if before is not None and (busy is None or before[1].kind == BidKind.CANNOT):
+        basis = after.auction_id if after is not None else None
+        if before is not None and ((busy is None and before[3] == basis) or before[1].kind == BidKind.CANNOT):
             self._send(ann, before[1])  # a repeated announcement: the same answer
             return
         if ag.now > ann.deadline:
@@ -98,14 +158,22 @@ class Bidder:
         pose = ag.platform.pose()
         battery = ag.battery()
         result = None
+        h = ann.task
+        start, goal = (h.start.x, h.start.y), (h.goal.x, h.goal.y)
+        before = 0.0
         if busy is not None:
             value, kind, reason, evaluations = math.inf, BidKind.CANNOT, busy, []
         else:
-            h = ann.task
-            result = ag.cid.bid((pose.x, pose.y), battery, (h.start.x, h.start.y), (h.goal.x, h.goal.y),
-                                h.requirements)  # fmt: skip
+            if after is not None:
+                route, first = ag.remaining_route_leg()
+                result = ag.cid.bid_after(route, battery, start, goal, h.requirements, first)
+            else:
+                result = ag.cid.bid((pose.x, pose.y), battery, start, goal, h.requirements)
             value, kind, reason = result.value, result.kind, result.reason
             evaluations = result.evaluations if result.legs and math.isfinite(result.dB) else []
+            if evaluations:
+                rest = result.dT - sum(leg.dT for leg in result.legs)
+                before = max(rest, 0.0) if math.isfinite(rest) else 0.0
         bid = Bid(
             auction_id=ann.auction_id,
             round=ann.round,
@@ -117,12 +185,13 @@ class Bidder:
             battery_pct=battery,
             reason=reason,
             t=ag.now,
+            dT_before_min=before,
         )
-        self.answered[ann.auction_id] = (ann, bid, result)
+        self.answered[ann.auction_id] = (ann, bid, result, basis)
         while len(self.answered) > MEMORY:
             self.answered.pop(next(iter(self.answered)))
-        log.info("%s: %s %s", ann.auction_id, "BID" if kind == BidKind.BID else "CANNOT",
-                 f"{value:.4g}" if math.isfinite(value) else reason)  # fmt: skip
+        log.info("%s: %s %s%s", ann.auction_id, "BID" if kind == BidKind.BID else "CANNOT",
+                 f"{value:.4g}" if math.isfinite(value) else reason, f" after {basis}" if basis else "")  # fmt: skip
         self._send(ann, bid)
 
     def _send(self, ann: AuctionAnnouncement, bid: Bid) -> None:
@@ -135,15 +204,20 @@ class Bidder:
         before = self.decided.get(award.auction_id)
         a = ag.assignment
         if before is not None:
-            still = before[0] and a is not None and a.auction_id == award.auction_id
+            q = ag.queued
+            still = before[0] and any(x is not None and x.auction_id == award.auction_id for x in (a, q))
             self._ack(award, still, before[1] if not still else "")
             return
         why = self._refusal(award, busy)
         accept = why is None
         self.decided[award.auction_id] = (accept, why or "")
+        self._award_seen.pop(award.auction_id, None)
         while len(self.decided) > MEMORY:
             self.decided.pop(next(iter(self.decided)))
-        if accept:
+        if accept and ag.assignment is not None:
+            ag.enqueue(self._assignment(award))
+            log.info("won %s (BID %.4g), queued after %s", award.auction_id, award.value, ag.assignment.task_id)
+        elif accept:
             ag.commit(self._assignment(award))
             log.info("won %s (BID %.4g)", award.auction_id, award.value)
         else:
@@ -154,9 +228,11 @@ class Bidder:
         ag = self.agent
         if busy is not None:
             return busy
-        if ag.assignment is not None:
-            return f"already committed to {ag.assignment.task_id}"
         seen = self.answered.get(award.auction_id)
+        if ag.assignment is not None and ag.queued is not None:
+            return f"already committed to {ag.assignment.task_id} and {ag.queued.task_id}"
+        if ag.assignment is not None and not self._chained_on_current(award):
+            return f"already committed to {ag.assignment.task_id} (the bid was not made after it)"
         if seen is not None and seen[1].kind == BidKind.CANNOT:
             return f"bid CANNOT for it: {seen[1].reason}"
         return None
