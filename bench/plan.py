@@ -1,10 +1,15 @@
 """Planner and bid speed: p95 plan time and p95 time per bid announcement (3 paths + 3 CID evaluations).
 
 Maps: a 50 m x 50 m test map at 0.1 m with seeded obstacles built here, and the Nav2 warehouse map
-from the shared maps folder (planned at 0.1 m). Peer: a textbook heapq A* in pure Python on the
-same inflated grid, on a few of the same pairs, as a speed ratio measured in this run (it also
-checks that both find the same optimal length). Times are wall clock; CPU time is reported too,
-because a shared machine's load inflates wall-clock percentiles.
+from the shared maps folder (planned at 0.1 m). ``plan`` is ``Planner.plan`` (the exact search the
+robot drives on). A bid is what a robot does per announcement (``RobotCID.bid``): the two static
+legs read off distance fields (``Planner.estimate``), the third from the station fields, then three
+chained CID evaluations. It is timed twice per announcement: *cold*, the robot computes the task
+start's field itself (the first robot of a fleet to bid), and *warm*, the field is already there (every
+other robot, and every later round: ``btfleet run`` shares fields through a directory). Peer: a
+textbook heapq A* in pure Python on the same inflated grid, on a few of the same pairs, as a speed
+ratio measured in this run (it also checks that both find the same optimal length). Times are wall
+clock; CPU time is reported too, because a shared machine's load inflates wall-clock percentiles.
 
     python bench/plan.py [PAIRS=200] [PEER_PAIRS=6]
 
@@ -29,6 +34,8 @@ sys.path.insert(0, str(ROOT))
 from robot_agent.cid.bidding import compute_bid  # noqa: E402
 from robot_agent.cid.inference import packaged  # noqa: E402
 from robot_agent.planning import GridMap, Planner, load_ros_map  # noqa: E402
+from robot_agent.planning.fields import FieldCache  # noqa: E402
+from robot_agent.robot_cid import _StaticPlans  # noqa: E402
 
 
 def test_map(seed: int = 0) -> GridMap:
@@ -118,15 +125,18 @@ def bench_map(name: str, grid: GridMap, stations: dict[str, tuple[float, float]]
         done.append((a, b, plan))
         if math.dist(a, b) >= 0.8 * max(planner.map.size_m):
             cross.append(dt)
-    # Bids: robot somewhere, task from A to B, home to the nearest station.
+    # Bids as the robot makes them: robot somewhere, task from A to B, home to the nearest station.
     model = packaged("default")
-    bid_times = []
+    bid_times, bid_cpu, warm_times, warm_cpu = [], [], [], []
     for i in range(pairs):
-        pos = planner.map.center_of(*free[rng.integers(len(free))])
+        pos, other = (planner.map.center_of(*free[j]) for j in rng.integers(len(free), size=2))
         a, b, _ = done[i]
-        t0 = time.perf_counter()
-        compute_bid(model, planner, position=pos, battery=80.0, speed=0.3, start=a, goal=b)
-        bid_times.append(time.perf_counter() - t0)
+        planner.field_cache = FieldCache(planner._static, keep=32)  # nothing known of this task yet
+        for p, wall, cpu in ((pos, bid_times, bid_cpu), (other, warm_times, warm_cpu)):
+            t0, c0 = time.perf_counter(), time.process_time()
+            compute_bid(model, _StaticPlans(planner), position=p, battery=80.0, speed=0.3, start=a, goal=b)
+            wall.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
     # The peer on the first few pairs (it takes about a second each).
     inflated_free = ~planner.static_blocked
     ours, theirs = [], []
@@ -157,6 +167,10 @@ def bench_map(name: str, grid: GridMap, stations: dict[str, tuple[float, float]]
         "mean_np": round(float(np.mean(nps)), 2),
         "bid_ms_p50": round(1e3 * float(np.median(bid_times)), 2),
         "bid_ms_p95": round(1e3 * p95(bid_times), 2),
+        "bid_cpu_ms_p95": round(1e3 * p95(bid_cpu), 2),
+        "bid_warm_ms_p50": round(1e3 * float(np.median(warm_times)), 2),
+        "bid_warm_ms_p95": round(1e3 * p95(warm_times), 2),
+        "bid_warm_cpu_ms_p95": round(1e3 * p95(warm_cpu), 2),
         "peer_textbook_astar_ms_mean": round(1e3 * float(np.mean(theirs)), 1),
         "ours_on_peer_pairs_ms_mean": round(1e3 * float(np.mean(ours)), 2),
         "speedup_vs_textbook": round(float(np.mean(theirs)) / float(np.mean(ours)), 1),
@@ -176,13 +190,19 @@ def main() -> None:
     for r in results:
         print(
             f"{r['map']:10s} grid {r['grid']}  plan p50 {r['plan_ms_p50']} ms  p95 {r['plan_ms_p95']} ms  "
-            f"(cross-map p95 {r['cross_map_ms_p95']} ms, n={r['cross_map_pairs']})  bid p95 {r['bid_ms_p95']} ms  "
-            f"textbook A* {r['peer_textbook_astar_ms_mean']} ms vs ours {r['ours_on_peer_pairs_ms_mean']} ms"
+            f"(cpu {r['plan_cpu_ms_p95']}; cross-map p95 {r['cross_map_ms_p95']} ms, n={r['cross_map_pairs']})  "
+            f"bid p95 cold {r['bid_ms_p95']} ms (cpu {r['bid_cpu_ms_p95']}) warm {r['bid_warm_ms_p95']} ms "
+            f"(cpu {r['bid_warm_cpu_ms_p95']})  textbook A* {r['peer_textbook_astar_ms_mean']} ms vs ours "
+            f"{r['ours_on_peer_pairs_ms_mean']} ms"
         )
     goals = {"plan_ms_p95": 50.0, "bid_ms_p95": 100.0}
     ok = all(r["plan_ms_p95"] <= goals["plan_ms_p95"] and r["bid_ms_p95"] <= goals["bid_ms_p95"] for r in results)
+    ok_cpu = all(
+        r["plan_cpu_ms_p95"] <= goals["plan_ms_p95"] and r["bid_cpu_ms_p95"] <= goals["bid_ms_p95"] for r in results
+    )
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
-    print(json.dumps({"bench": "plan", "goals": goals, "met": ok, "load_avg_1min": load, "maps": results}))
+    print(json.dumps({"bench": "plan", "goals": goals, "met": ok, "met_cpu": ok_cpu, "load_avg_1min": load,
+                      "cpus": os.cpu_count(), "maps": results}))  # fmt: skip
 
 
 if __name__ == "__main__":

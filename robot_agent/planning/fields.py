@@ -17,7 +17,6 @@ cache only memoises a pure function of the map: results are the same with or wit
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import logging
 import os
 import time
@@ -28,6 +27,11 @@ from pathlib import Path
 import numpy as np
 
 from .search import SearchGrid
+
+try:  # hashlib's own BLAKE2, without hashlib loading OpenSSL (libcrypto: 3.5 MB of a robot's resident set)
+    from _blake2 import blake2b
+except ImportError:  # an interpreter built without it
+    from hashlib import blake2b
 
 log = logging.getLogger("btfleet.robot.planning")
 
@@ -57,7 +61,7 @@ class FieldCache:
         self.grid = grid
         self.keep = max(keep, 1)
         self.dir = Path(directory) if directory else None
-        self.key = hashlib.sha1(np.asarray(grid.shape).tobytes() + grid.okbits.tobytes()).hexdigest()[:16]
+        self.key = blake2b(np.asarray(grid.shape).tobytes() + grid.okbits.tobytes(), digest_size=8).hexdigest()
         self._mem: dict[Cell, Field] = {}
         self.computed = 0
         self.loaded = 0

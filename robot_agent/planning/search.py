@@ -27,19 +27,24 @@ SQRT2 = math.sqrt(2.0)
 #: Straight moves first, then diagonals; costs in cells.
 _MOVES = [(0, 1), (0, -1), (1, 0), (-1, 0), (1, 1), (1, -1), (-1, 1), (-1, -1)]
 _COSTS = np.array([1.0, 1.0, 1.0, 1.0, SQRT2, SQRT2, SQRT2, SQRT2])
+#: _OK[bits, k]: whether bit k of a cell's move mask is set (one lookup instead of mask and compare).
+_OK = (np.arange(256, dtype=np.uint16)[:, None] >> np.arange(8)) & 1 == 1
 
 
 class _Scratch:
-    """Reusable per-search arrays for grids of ``n`` padded cells (both fronts: 2n)."""
+    """Reusable per-search arrays for grids of ``n`` padded cells, both fronts interleaved (2n).
+
+    Index 2i is cell i of the forward front (from the start), 2i+1 the same cell of the backward one
+    (from the goal), so a cell's other front is ``j ^ 1`` and one set of numpy calls advances both.
+    """
 
     _pool: dict[int, _Scratch] = {}
 
     def __init__(self, n: int) -> None:
-        self.dist = np.empty(2 * n)
-        self.parent = np.empty(2 * n, dtype=np.int32)
-        self.settled = np.empty(2 * n, dtype=bool)
-        self.pot = np.empty(n)
-        self.tag = np.empty(2 * n, dtype=np.int32)
+        self.dist = np.empty(2 * n)  # true distances (cells) from the start / to the goal
+        self.pot = np.empty(2 * n, dtype=np.float32)  # what the front adds to a distance to rank cells
+        self.move = np.empty(2 * n, dtype=np.int8)  # the move that reached each cell (its parent)
+        self.queued = np.empty(2 * n, dtype=bool)  # reached once: a cell is queued once, never again
 
     @classmethod
     def get(cls, n: int) -> _Scratch:
@@ -47,13 +52,6 @@ class _Scratch:
             cls._pool.clear()  # one map per process: do not keep the arrays of another size
             cls._pool[n] = cls(n)
         return cls._pool[n]
-
-
-def _last_of_each(cur: np.ndarray, sc: _Scratch) -> np.ndarray:
-    """``cur`` without repeats, keeping each cell's last occurrence, in order (cells can be queued twice)."""
-    ar = np.arange(cur.size, dtype=np.int32)
-    sc.tag[cur] = ar
-    return cur[sc.tag[cur] == ar]
 
 
 class SearchGrid:
@@ -82,8 +80,8 @@ class SearchGrid:
             bits[1:-1, 1:-1] |= m.view(np.uint8) << k
         self.okbits = bits.ravel()
         self._bit = (np.uint8(1) << np.arange(8, dtype=np.uint8)).astype(np.uint8)
-        self._rows = np.arange(-1.0, h + 1.0)[:, None]
-        self._cols = np.arange(-1.0, w + 1.0)[None, :]
+        self._rows = np.arange(-1.0, h + 1.0, dtype=np.float32)[:, None]
+        self._cols = np.arange(-1.0, w + 1.0, dtype=np.float32)[None, :]
 
     def ok(self, cells: np.ndarray) -> np.ndarray:
         """ok[i, k]: move k from cell i stays on free cells (a diagonal also needs both straight neighbours)."""
@@ -118,80 +116,80 @@ class SearchGrid:
         s, t = self.index(*start), self.index(*goal)
         if s == t:
             return 0.0, [start]
-        n = self.n
-        width = 1.0 - focus
-        sc = _Scratch.get(n)
-        pot = self._potential(start, goal, focus, sc)
-        dist, parent, settled = sc.dist, sc.parent, sc.settled  # parent is only read along settled paths
+        # Bands of the ranking key (distance + potential) one smallest key step wide, less the float32
+        # potential's rounding: a cell of one band is then never improved by a cell of a later band.
+        eps = 64.0 * focus * sum(self.shape) * 2.0**-24
+        width = (1.0 - focus) - eps
+        sc = _Scratch.get(self.n)
+        dist, pot, move, queued = sc.dist, self._potential(start, goal, focus, sc), sc.move, sc.queued
         dist.fill(np.inf)
-        settled.fill(False)
-        dist[s] = 0.0
-        dist[n + t] = 0.0
-        open_ = np.array([s, n + t], dtype=np.int64)
+        queued.fill(False)
+        roots = np.array([2 * s, 2 * t + 1], dtype=np.int64)
+        dist[roots] = 0.0
+        queued[roots] = True
+        open_ = roots
+        off2, costs, okbits, oktab = 2 * self.offsets, self.costs, self.okbits, _OK
         best, meet, band = math.inf, -1, 0
-        # Reduced distances: forward d + p(v) - p(s), backward d - p(v) + p(t); a meeting cell's
-        # two reduced distances sum to its true length minus lambda * h(start, goal).
-        while open_.size and 2 * band * width < best:
-            sel = dist[open_] < (band + 1) * width
-            cur = open_[sel]
-            open_ = open_[~sel]
-            cur = cur[~settled[cur]]
-            if cur.size:
-                cur = _last_of_each(cur, sc)  # a cell may have been queued more than once: keep one
-                settled[cur] = True
-                back = cur >= n
-                cell = cur - n * back  # the same grid cell for both fronts
-                sign = 1.0 - 2.0 * back  # the backward potential is the forward one negated
-                # Neighbours of blocked moves stay inside the padded array, so test them all at once.
-                nb = cur[:, None] + self.offsets
-                cost = (
-                    (dist[cur] - sign * pot[cell])[:, None]
-                    + self.costs
-                    + sign[:, None] * pot[cell[:, None] + self.offsets]
-                )
-                keep = self.ok(cell) & (cost < dist[nb])
-                nb, cost = nb[keep], cost[keep]
-                if nb.size:
-                    src = np.repeat(cur, 8)[keep.ravel()]
-                    np.minimum.at(dist, nb, cost)
-                    now = dist[nb]
-                    won = now == cost
-                    parent[nb[won]] = src[won]
-                    other = nb + n
-                    other[other >= 2 * n] -= 2 * n
-                    total = now + dist[other]
-                    j = int(total.argmin())
-                    if total[j] < best:
-                        best, meet = float(total[j]), int(nb[j])
-                    open_ = np.concatenate([open_, nb])
+        # A meeting cell's two keys sum to its path length minus focus * h(start, goal), plus rounding.
+        stop = focus * _octile(*start, *goal) - 4.0 * eps
+        while open_.size and 2 * band * width < best - stop:
             band += 1
-            if best == math.inf and open_.size and (open_.min() >= n or open_.max() < n):
+            sel = dist[open_] + pot[open_] < band * width
+            cur = open_[sel]
+            if not cur.size:
+                continue
+            open_ = open_[~sel]
+            nb = cur[:, None] + off2
+            cost = dist[cur][:, None] + costs
+            idx = np.flatnonzero(oktab[okbits[cur >> 1]] & (cost < dist[nb]))
+            if not idx.size:
+                continue
+            nb, cost, k = nb.ravel()[idx], cost.ravel()[idx], idx & 7
+            np.minimum.at(dist, nb, cost)
+            won = dist[nb] == cost
+            nb, k = nb[won], k[won]
+            move[nb] = k
+            nb = nb[move[nb] == k]  # one entry per cell: the tied parent written last
+            total = dist[nb] + dist[nb ^ 1]
+            j = int(total.argmin())
+            if total[j] < best:
+                best, meet = float(total[j]), int(nb[j])
+            nb = nb[~queued[nb]]
+            queued[nb] = True
+            open_ = np.concatenate([open_, nb])
+            if best == math.inf and band % 8 == 0 and ((open_ & 1).all() or not (open_ & 1).any()):
                 return None  # one front has run out of cells without meeting the other
         if meet < 0:
             return None
-        m = meet if meet < n else meet - n
-        forward = _follow(parent, m, s, 0)
-        backward = _follow(parent, m + n, n + t, n)
-        cells = [self.cell(i) for i in reversed(forward)] + [self.cell(i) for i in backward[1:]]
-        return best + focus * _octile(*start, *goal), cells
+        m = meet & ~1
+        forward = _follow(move, off2, m, 2 * s)
+        backward = _follow(move, off2, m + 1, 2 * t + 1)
+        cells = [self.cell(i >> 1) for i in reversed(forward)] + [self.cell(i >> 1) for i in backward[1:]]
+        return best, cells
 
     def _potential(self, start: tuple[int, int], goal: tuple[int, int], focus: float, sc: _Scratch) -> np.ndarray:
-        """The forward potential of every cell (the backward one is its negation), in ``sc.pot``."""
+        """The keys' potentials in ``sc.pot``: p(v) - p(start) for the forward front, p(goal) - p(v) for
+        the backward one, with p(v) = focus * (h(v, goal) - h(start, v)) / 2."""
         shape = (self.shape[0] + 2, self.width)
-        pot, tmp = sc.pot.reshape(shape), sc.dist[: self.n].reshape(shape)  # dist is filled after this
-        pot.fill(0.0)
-        if focus == 0.0:
-            return sc.pot
-        half = 0.5 * focus
-        for (r, c), sign in ((goal, half), (start, -half)):
-            dr = np.abs(self._rows - r)
-            dc = np.abs(self._cols - c)
-            # octile = |dr| + |dc| + (sqrt2 - 2) min(|dr|, |dc|); the same operations, in place
-            np.minimum(dr, dc, out=tmp)
-            tmp *= sign * (SQRT2 - 2.0)
-            pot += tmp
-            pot += sign * dr
-            pot += sign * dc
+        # Worked out in contiguous float32 grids borrowed from ``sc.dist`` (filled after this).
+        fwd, tmp = sc.dist.view(np.float32)[: 2 * self.n].reshape((2,) + shape)
+        fwd.fill(0.0)
+        if focus > 0.0:
+            half = np.float32(0.5 * focus)
+            for (r, c), sign in ((goal, half), (start, -half)):
+                dr = np.abs(self._rows - np.float32(r))
+                dc = np.abs(self._cols - np.float32(c))
+                # octile = |dr| + |dc| + (sqrt2 - 2) min(|dr|, |dc|); the same operations, in place
+                np.minimum(dr, dc, out=tmp)
+                tmp *= sign * np.float32(SQRT2 - 2.0)
+                fwd += tmp
+                fwd += sign * dr
+                fwd += sign * dc
+            fwd -= fwd[start[0] + 1, start[1] + 1]
+        pairs = sc.pot.reshape(shape + (2,))
+        pairs[..., 0] = fwd
+        # p(goal) - p(v) = (p(goal) - p(start)) - (p(v) - p(start))
+        np.subtract(fwd[goal[0] + 1, goal[1] + 1], fwd, out=pairs[..., 1])
         return sc.pot
 
     def distance_field(self, source: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
@@ -204,21 +202,23 @@ class SearchGrid:
         """
         n = self.n
         dist = np.full(n, np.inf)
+        moves = np.full(n, -1, dtype=np.int8)
         if not self.is_free(*source):
-            return dist, np.full(n, -1, dtype=np.int8)
+            return dist, moves
         s = self.index(*source)
-        self._sweep(s, dist)
-        return dist, self._parent_moves(s, dist)
+        self._sweep(s, dist, moves)
+        return dist, self._parent_moves(s, dist, moves)
 
-    def _sweep(self, s: int, dist: np.ndarray) -> None:
-        """Bucket Dijkstra from flat index ``s`` into ``dist``.
+    def _sweep(self, s: int, dist: np.ndarray, mark: np.ndarray) -> None:
+        """Bucket Dijkstra from flat index ``s`` into ``dist`` (``mark``: an int8 scratch array).
 
         Bucket k holds the cells whose distance lies in [k, k+1): all final once bucket k comes up,
         since every step costs at least 1. Expanding bucket k only fills buckets k+1 and k+2 (steps
-        cost at most sqrt 2), and every entry of a cell lands in one bucket, so nothing is stale.
+        cost at most sqrt 2), and a cell never changes bucket once reached (a later, shorter way to it
+        comes from a later bucket, so it is at least as long as the bucket k+1 it would need to leave),
+        so each cell is queued once, when first reached.
         """
-        tag = _Scratch.get(self.n).tag
-        offsets, costs, okbits, bit = self.offsets, self.costs, self.okbits, self._bit
+        offsets, costs, okbits = self.offsets, self.costs, self.okbits
         dist[s] = 0.0
         buckets: dict[int, list[np.ndarray]] = {0: [np.array([s], dtype=np.int64)]}
         band = 0
@@ -228,30 +228,30 @@ class SearchGrid:
             if parts is None:
                 continue
             cur = parts[0] if len(parts) == 1 else np.concatenate(parts)
-            if cur.size > 1:  # a cell queued twice (two parents) is expanded once
-                ar = np.arange(cur.size, dtype=np.int32)
-                tag[cur] = ar
-                cur = cur[tag[cur] == ar]
             nb = cur[:, None] + offsets
             cost = dist[cur][:, None] + costs
-            keep = ((okbits[cur][:, None] & bit) != 0) & (cost < dist[nb])
-            nb, cost = nb[keep], cost[keep]
-            if nb.size:
-                np.minimum.at(dist, nb, cost)
-                won = dist[nb] == cost
-                nb, cost = nb[won], cost[won]
-                far = cost >= band + 1
-                for k, sel in ((band, ~far), (band + 1, far)):
-                    part = nb[sel]
-                    if part.size:
-                        buckets.setdefault(k, []).append(part)
+            before = dist[nb]
+            keep = np.flatnonzero(_OK[okbits[cur]] & (cost < before))
+            if not keep.size:
+                continue
+            nb, cost, k = nb.ravel()[keep], cost.ravel()[keep], keep & 7
+            np.minimum.at(dist, nb, cost)
+            first = before.ravel()[keep] == np.inf
+            nb, k = nb[first], k[first]
+            mark[nb] = k
+            nb = nb[mark[nb] == k]  # one entry per newly reached cell
+            far = dist[nb] >= band + 1
+            for b, sel in ((band, ~far), (band + 1, far)):
+                part = nb[sel]
+                if part.size:
+                    buckets.setdefault(b, []).append(part)
 
-    def _parent_moves(self, s: int, dist: np.ndarray, rows: int = 64) -> np.ndarray:
-        """Each reached cell's move from its parent, choosing among tied parents the one best aligned
-        with the line from the source; one pass per move over ``rows`` grid rows at a time, so the
-        temporaries stay small."""
+    def _parent_moves(self, s: int, dist: np.ndarray, moves: np.ndarray, rows: int = 64) -> np.ndarray:
+        """Each reached cell's move from its parent (into ``moves``), choosing among tied parents the one
+        best aligned with the line from the source; one pass per move over ``rows`` grid rows at a time,
+        so the temporaries stay small."""
         n, w = self.n, self.width
-        moves = np.full(n, -1, dtype=np.int8)
+        moves.fill(-1)
         sr, sc = divmod(s, w)
         cols = np.arange(w, dtype=np.float32) - sc
         units = [(dr / math.hypot(dr, dc), dc / math.hypot(dr, dc)) for dr, dc in _MOVES]
@@ -292,13 +292,14 @@ class SearchGrid:
         return out
 
 
-def _follow(parent: np.ndarray, start: int, root: int, base: int) -> list[int]:
-    """Flat indices (minus ``base``) from ``start`` back to ``root`` along parents."""
-    out = [start - base]
+def _follow(move: np.ndarray, off2: np.ndarray, start: int, root: int) -> list[int]:
+    """Interleaved indices from ``start`` back to ``root``, undoing the move that reached each one."""
+    out = [start]
     i = start
+    steps = off2.tolist()
     while i != root:
-        i = int(parent[i])
-        out.append(i - base)
+        i -= steps[move[i]]
+        out.append(i)
     return out
 
 
