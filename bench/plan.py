@@ -132,11 +132,11 @@ def bench_map(name: str, grid: GridMap, stations: dict[str, tuple[float, float]]
         pos, other = (planner.map.center_of(*free[j]) for j in rng.integers(len(free), size=2))
         a, b, _ = done[i]
         planner.field_cache = FieldCache(planner._static, keep=32)  # nothing known of this task yet
-        for p, wall, cpu in ((pos, bid_times, bid_cpu), (other, warm_times, warm_cpu)):
+        for robot, wall_s, cpu_s in ((pos, bid_times, bid_cpu), (other, warm_times, warm_cpu)):
             t0, c0 = time.perf_counter(), time.process_time()
-            compute_bid(model, _StaticPlans(planner), position=p, battery=80.0, speed=0.3, start=a, goal=b)
-            wall.append(time.perf_counter() - t0)
-            cpu.append(time.process_time() - c0)
+            compute_bid(model, _StaticPlans(planner), position=robot, battery=80.0, speed=0.3, start=a, goal=b)
+            wall_s.append(time.perf_counter() - t0)
+            cpu_s.append(time.process_time() - c0)
     # The peer on the first few pairs (it takes about a second each).
     inflated_free = ~planner.static_blocked
     ours, theirs = [], []

@@ -172,7 +172,7 @@ class SearchGrid:
         the backward one, with p(v) = focus * (h(v, goal) - h(start, v)) / 2."""
         shape = (self.shape[0] + 2, self.width)
         # Worked out in contiguous float32 grids borrowed from ``sc.dist`` (filled after this).
-        fwd, tmp = sc.dist.view(np.float32)[: 2 * self.n].reshape((2,) + shape)
+        fwd, tmp = sc.dist.view(np.float32)[: 2 * self.n].reshape((2, *shape))
         fwd.fill(0.0)
         if focus > 0.0:
             half = np.float32(0.5 * focus)
@@ -186,7 +186,7 @@ class SearchGrid:
                 fwd += sign * dr
                 fwd += sign * dc
             fwd -= fwd[start[0] + 1, start[1] + 1]
-        pairs = sc.pot.reshape(shape + (2,))
+        pairs = sc.pot.reshape((*shape, 2))
         pairs[..., 0] = fwd
         # p(goal) - p(v) = (p(goal) - p(start)) - (p(v) - p(start))
         np.subtract(fwd[goal[0] + 1, goal[1] + 1], fwd, out=pairs[..., 1])
