@@ -3,10 +3,13 @@
 Starts a Zenoh router (in this process), a lockstep ``btfleet world`` on ``paper`` and one
 ``btfleet robot``; a scripted station announces tasks so the robot plans and bids (three chained
 CID evaluations per announcement), awards one, and the robot drives it. After ``--steps`` world
-steps the robot's VmRSS and VmHWM are read from /proc, and whether torch is mapped into it. Peers
-measured in the same run: the world process, and a bare ``python -c "import torch"``.
+steps the robot's VmRSS and VmHWM (the goal's figure: peak RSS) are read from /proc, and whether torch
+is mapped into it; PSS and USS (private pages only) from /proc/PID/smaps_rollup say how much of the RSS
+is shared with other processes (libraries, the shared distance-field files). As ``btfleet run`` does,
+the robot gets a field-cache directory (``--no-field-cache``: it keeps its fields in its own memory).
+Peers measured in the same run: the world process, and a bare ``python -c "import torch"``.
 
-    python bench/robot_rss.py [--steps 600] [--map paper]
+    python bench/robot_rss.py [--steps 600] [--map paper] [--no-field-cache]
 
 Last line: JSON.
 """
@@ -52,10 +55,17 @@ def robot_cmd(*args: str) -> list[str]:
 
 def mem(pid: int) -> dict:
     status = dict(line.split(":", 1) for line in Path(f"/proc/{pid}/status").read_text().splitlines() if ":" in line)
+    rollup = {}
+    for line in Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines()[1:]:
+        key, value = line.split(":", 1)
+        rollup[key] = int(value.split()[0])
     maps = Path(f"/proc/{pid}/maps").read_text()
     return {
         "rss_mb": round(int(status["VmRSS"].split()[0]) / 1024, 1),
         "peak_mb": round(int(status["VmHWM"].split()[0]) / 1024, 1),
+        "pss_mb": round(rollup["Pss"] / 1024, 1),
+        "uss_mb": round((rollup["Private_Clean"] + rollup["Private_Dirty"]) / 1024, 1),
+        "threads": int(status["Threads"]),
         "torch_mapped": "libtorch" in maps,
     }
 
@@ -67,6 +77,7 @@ def main() -> None:
     ap.add_argument(
         "--robot-log", help="write the robot's log here (with BTFLEET_LOG_LEVEL=DEBUG: RSS per start-up stage)"
     )
+    ap.add_argument("--no-field-cache", action="store_true", help="no shared field directory (fields in memory)")
     args = ap.parse_args()
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     router = open_session(TransportSettings(mode="router", listen=[endpoint]))
@@ -83,9 +94,10 @@ def main() -> None:
             world.stdout.readline()
             t0 = time.monotonic()
             log_to = open(args.robot_log, "w") if args.robot_log else subprocess.DEVNULL  # noqa: SIM115
+            fields = [] if args.no_field_cache else ["--field-cache", f"{tmp}/fields"]
             robot = subprocess.Popen(
                 robot_cmd("--fleet", fleet, "--connect", endpoint, "--id", "r1", "--cid-db",
-                            f"{tmp}/r1.db", "--spawn", "10,10,0"),
+                            f"{tmp}/r1.db", "--spawn", "10,10,0", *fields),
                 stdout=subprocess.PIPE, stderr=log_to,
                 text=True, cwd=ROOT,
             )  # fmt: skip
@@ -113,8 +125,9 @@ def main() -> None:
         capture_output=True, text=True, check=True,
     )  # fmt: skip
     torch_mb = round(int(torch_proc.stdout.strip()) / 1024, 1)
-    print(f"robot  rss {robot_mem['rss_mb']:6.1f} MB  peak {robot_mem['peak_mb']:6.1f} MB  torch mapped: "
-          f"{robot_mem['torch_mapped']}  (ready {ready_s:.2f} s wall after start)")  # fmt: skip
+    print(f"robot  rss {robot_mem['rss_mb']:6.1f} MB  peak {robot_mem['peak_mb']:6.1f} MB  pss "
+          f"{robot_mem['pss_mb']:6.1f} MB  uss {robot_mem['uss_mb']:6.1f} MB  threads {robot_mem['threads']}  "
+          f"torch mapped: {robot_mem['torch_mapped']}  (ready {ready_s:.2f} s wall after start)")  # fmt: skip
     print("robot's largest mappings (MB): " + ", ".join(f"{Path(k).name} {v}" for k, v in robot_top))
     print(f"world  rss {world_mem['rss_mb']:6.1f} MB  peak {world_mem['peak_mb']:6.1f} MB")
     print(f"python -c 'import torch'  rss {torch_mb:6.1f} MB")
@@ -122,12 +135,14 @@ def main() -> None:
         "bench": "robot_rss",
         "map": args.map,
         "steps": args.steps,
+        "field_cache": not args.no_field_cache,
         "goal_mb": 60.0,
         "robot": robot_mem,
         "robot_ready_s": round(ready_s, 2),
         "world": world_mem,
         "import_torch_rss_mb": torch_mb,
         "met": robot_mem["peak_mb"] <= 60.0 and not robot_mem["torch_mapped"],
+        "load_avg_1min": os.getloadavg()[0],
         "robot_over_world_peak": round(robot_mem["peak_mb"] / world_mem["peak_mb"], 2),
     }
     print(json.dumps(summary))

@@ -185,15 +185,15 @@ class RobotAgent:
         from .planning import Planner
 
         cfg = self.cfg
-        log.debug("RSS %.1f MB before the map", memory.rss_mb())
+        log.debug("RSS %.1f MB (peak %.1f) before the map", memory.rss_mb(), memory.peak_mb())
         grid = self.platform.static_map()
-        log.debug("RSS %.1f MB with the map", memory.rss_mb())
+        log.debug("RSS %.1f MB (peak %.1f) with the map", memory.rss_mb(), memory.peak_mb())
         self.map_stations = list(grid.stations)
         self.planner = Planner.from_occupancy_grid(grid, robot_radius=cfg.radius, margin=self.limits.plan_margin,
                                                    field_dir=cfg.field_cache)  # fmt: skip
         self.planner.warm()
         memory.trim()
-        log.debug("RSS %.1f MB with the planner", memory.rss_mb())
+        log.debug("RSS %.1f MB (peak %.1f) with the planner", memory.rss_mb(), memory.peak_mb())
         self.cid = RobotCID(
             self.planner,
             db=cfg.cid_db,
@@ -215,10 +215,10 @@ class RobotAgent:
         self.tree_xml = tree_path.read_text()
         self.tree = load_tree(tree_path, leaves.registry(self), clock=lambda: self.now)
         self.tree.add_observer(self._publish_status)
-        log.debug("RSS %.1f MB with CID and tree", memory.rss_mb())
+        log.debug("RSS %.1f MB (peak %.1f) with CID and tree", memory.rss_mb(), memory.peak_mb())
         self._subscribe()
         self.platform.connect()
-        log.debug("RSS %.1f MB registered", memory.rss_mb())
+        log.debug("RSS %.1f MB (peak %.1f) registered", memory.rss_mb(), memory.peak_mb())
         log.info("registered at (%.2f, %.2f); CID %s (%s, %d rows)", self.platform.spawn.x, self.platform.spawn.y,
                  cfg.cid_db, self.cid.slot.model.layout, self.cid.store.count())  # fmt: skip
 

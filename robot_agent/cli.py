@@ -1,47 +1,19 @@
 """``btfleet robot``: run one robot process (behavior tree, CID, bidder) against the world.
 
-Heavy imports (numpy, the planner, the CID) stay inside the command so ``btfleet --help`` stays quick;
-torch is never imported here (only the CID's training thread does, when it retrains).
+The options are declared here, for typer; the work is ``robot_agent.entry.run_robot``, which the lean
+entry point (``robot_agent/__main__.py``) calls too, without importing typer. Heavy imports (numpy, the
+planner, the CID) stay inside it so ``btfleet --help`` stays quick; torch is never imported here (only
+the CID's training thread does, when it retrains).
 """
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from protocol import options
-
-_CAPABILITY = re.compile(r"^[a-z][a-z0-9_]{0,31}$")
-
-
-def _fail(message: str) -> None:
-    typer.echo(f"error: {message}", err=True)
-    raise typer.Exit(2)
-
-
-def _capabilities(text: str) -> tuple[str, ...]:
-    caps = tuple(c.strip() for c in text.split(",") if c.strip())
-    for c in caps:
-        if not _CAPABILITY.match(c):
-            _fail(f"--capabilities: {c!r} is not a capability name (lower-case letters, digits, '_')")
-    return caps
-
-
-def _pose(text: str | None):
-    if text is None:
-        return None
-    from protocol.messages import Pose
-
-    try:
-        parts = [float(v) for v in text.split(",")]
-        if len(parts) not in (2, 3):
-            raise ValueError
-        return Pose(x=parts[0], y=parts[1], theta=parts[2] if len(parts) == 3 else 0.0)
-    except ValueError:
-        _fail(f"--spawn {text!r} is not X,Y[,THETA] in metres/radians")
 
 
 def robot(
@@ -101,66 +73,10 @@ def robot(
     log_json: options.LogJson = False,
 ) -> None:
     """Run a robot: its behavior tree, CID bids, task execution, transfers, help calls and recharging."""  # fmt: skip
-    import signal
-    import threading
-
-    from protocol.keys import KeyGrammarError, check_name
-    from protocol.logs import setup_logging
-    from protocol.transport import TransportError
+    given = dict(locals())
+    from .entry import run_robot
 
     try:
-        check_name("robot id", id_)
-    except KeyGrammarError as exc:
-        _fail(str(exc))
-    if cid_arch not in ("default", "paper"):
-        _fail(f"--cid-arch {cid_arch!r}: use default or paper")
-    if tree is not None and not tree.is_file():
-        _fail(f"--tree {tree}: no such file")
-    setup_logging(f"robot {id_}", log_level, log_json)
-
-    from .memory import limit_arenas
-
-    limit_arenas()  # before Zenoh starts its threads
-
-    from .agent import RobotAgent, RobotConfig
-    from .bt.errors import BTError
-    from .platform import PlatformError
-
-    config = RobotConfig(
-        fleet=fleet,
-        id=id_,
-        tree=tree,
-        cid_db=cid_db or f"robot-{id_}.cid.db",
-        cid_arch=cid_arch,
-        capabilities=_capabilities(capabilities),
-        max_v=max_v,
-        max_w=max_w,
-        radius=radius,
-        spawn=_pose(spawn),
-        battery_capacity_wh=battery_wh,
-        battery_health=battery_health,
-        initial_battery_pct=battery_pct,
-        retrain_min_rows=retrain_min_rows,
-        retrain_epochs=retrain_epochs,
-        check_period_s=check_period,
-        stuck_s=stuck_s,
-        seed=seed,
-        field_cache=field_cache or None,
-    )
-    try:
-        agent = RobotAgent(config, options.transport_settings(connect, listen, mode, lease_ms))
-    except TransportError as exc:
-        _fail(str(exc))
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    try:
-        agent.start()
-    except (PlatformError, BTError, ValueError, OSError) as exc:
-        agent.close()
-        _fail(f"robot {id_} could not start: {exc}")
-    typer.echo(f"robot {id_} ready", err=False)
-    try:
-        agent.run(stop)
-    finally:
-        agent.close()
+        run_robot(**given)
+    except SystemExit as exc:  # a bad option (already reported)
+        raise typer.Exit(exc.code) from None

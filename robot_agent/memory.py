@@ -38,10 +38,19 @@ def trim() -> bool:
 
 def rss_mb() -> float:
     """This process's resident set size in MB (0 where /proc is not available)."""
+    return _status_mb("VmRSS:")
+
+
+def peak_mb() -> float:
+    """This process's peak resident set size so far in MB (0 where /proc is not available)."""
+    return _status_mb("VmHWM:")
+
+
+def _status_mb(field: str) -> float:
     try:
         with open("/proc/self/status") as f:
             for line in f:
-                if line.startswith("VmRSS:"):
+                if line.startswith(field):
                     return int(line.split()[1]) / 1024
     except OSError:
         pass

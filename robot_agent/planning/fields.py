@@ -40,6 +40,8 @@ Cell = tuple[int, int]
 WAIT_S = 5.0
 #: A lock older than this (wall s) belongs to a robot that died while computing.
 STALE_LOCK_S = 30.0
+#: Cells converted and written at a time when publishing a field.
+CHUNK = 1 << 16
 
 
 @dataclass(frozen=True)
@@ -159,12 +161,11 @@ class FieldCache:
             if (f := self._load(cell)) is not None:
                 return f
         dist, moves = self._sweep(cell)
-        return Field(self.grid.index(*cell), moves, dist if with_dist else None)
+        return Field(self.grid.index(*cell), moves, dist.astype(np.float32) if with_dist else None)
 
     def _sweep(self, cell: Cell) -> tuple[np.ndarray, np.ndarray]:
         self.computed += 1
-        dist, moves = self.grid.distance_field(cell)
-        return dist.astype(np.float32), moves
+        return self.grid.distance_field(cell)
 
     def _publish(self, cell: Cell, field: tuple[np.ndarray, np.ndarray]) -> None:
         dist, moves = field
@@ -172,8 +173,9 @@ class FieldCache:
         tmp = path.with_suffix(f".tmp{os.getpid()}")
         try:
             with open(tmp, "wb") as fh:
-                fh.write(moves.tobytes())
-                fh.write(dist.tobytes())
+                fh.write(memoryview(moves))  # no copies: a field is written as it is computed
+                for lo in range(0, dist.size, CHUNK):  # float64 -> float32 a slice at a time
+                    fh.write(memoryview(dist[lo : lo + CHUNK].astype(np.float32)))
             os.replace(tmp, path)
         except OSError as exc:
             log.warning("could not write field %s: %s", path, exc)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -9,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from protocol.launch.run import _lean_robot
-from robot_agent.__main__ import parser_for
+from robot_agent.__main__ import OPTIONS, options_of, parser_for
 from robot_agent.cli import robot
 
 REPO = Path(__file__).resolve().parents[2]
@@ -23,6 +24,19 @@ def test_options_come_from_the_typer_signature():
     assert args.id_ == "r1" and args.max_v == 0.3 and args.stuck_s == 12.0 and args.capabilities == "lift"
     assert args.connect == ["tcp/a:1", "tcp/b:2"] and args.log_json is True
     assert args.fleet == "default" and args.cid_arch == "default" and args.listen is None
+
+
+def test_the_stored_options_are_the_typer_signatures():
+    assert json.loads(OPTIONS.read_text()) == options_of(robot), "run: python -m robot_agent --write-options"
+
+
+def test_the_lean_entry_point_imports_no_typer_nor_openssl():
+    code = (
+        "import sys, robot_agent.__main__, robot_agent.entry, robot_agent.agent, robot_agent.planning; "
+        "print(sorted(k for k in sys.modules if k.startswith(('typer', 'click', '_hashlib'))))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=REPO, check=True)
+    assert out.stdout.strip() == "[]"
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,137 @@
+"""Running one robot process from its options, without typer (``btfleet robot`` and the lean entry point).
+
+``robot_agent.cli.robot`` (typer) and ``robot_agent.__main__`` (argparse, from a stored copy of the
+same options) both end here, so the lean entry point never imports typer or click (about 2.5 MB of a
+robot's resident set). A bad option prints ``error: ...`` and exits with status 2, as typer does.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from pathlib import Path
+
+_CAPABILITY = re.compile(r"^[a-z][a-z0-9_]{0,31}$")
+
+
+def _fail(message: str) -> None:
+    print(f"error: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+def _capabilities(text: str) -> tuple[str, ...]:
+    caps = tuple(c.strip() for c in text.split(",") if c.strip())
+    for c in caps:
+        if not _CAPABILITY.match(c):
+            _fail(f"--capabilities: {c!r} is not a capability name (lower-case letters, digits, '_')")
+    return caps
+
+
+def _pose(text: str | None):
+    if text is None:
+        return None
+    from protocol.messages import Pose
+
+    try:
+        parts = [float(v) for v in text.split(",")]
+        if len(parts) not in (2, 3):
+            raise ValueError
+        return Pose(x=parts[0], y=parts[1], theta=parts[2] if len(parts) == 3 else 0.0)
+    except ValueError:
+        _fail(f"--spawn {text!r} is not X,Y[,THETA] in metres/radians")
+
+
+def run_robot(
+    *,
+    id_: str,
+    tree: Path | None = None,
+    cid_db: str | None = None,
+    cid_arch: str = "default",
+    capabilities: str = "",
+    max_v: float = 0.5,
+    max_w: float = 1.5,
+    radius: float = 0.25,
+    spawn: str | None = None,
+    battery_pct: float | None = None,
+    battery_wh: float | None = None,
+    battery_health: float | None = None,
+    retrain_min_rows: int = 20,
+    retrain_epochs: int = 100,
+    check_period: float = 1.0,
+    stuck_s: float = 30.0,
+    seed: int = 0,
+    field_cache: str | None = None,
+    lease_ms: int | None = None,
+    fleet: str = "default",
+    connect: list[str] | None = None,
+    listen: list[str] | None = None,
+    mode: str | None = None,
+    log_level: str = "INFO",
+    log_json: bool = False,
+) -> None:
+    """Run a robot until SIGINT/SIGTERM (the options of ``btfleet robot``)."""
+    import signal
+    import threading
+
+    from protocol.keys import KeyGrammarError, check_name
+    from protocol.logs import setup_logging
+    from protocol.transport import TransportError, TransportSettings
+
+    try:
+        check_name("robot id", id_)
+    except KeyGrammarError as exc:
+        _fail(str(exc))
+    if cid_arch not in ("default", "paper"):
+        _fail(f"--cid-arch {cid_arch!r}: use default or paper")
+    if tree is not None and not tree.is_file():
+        _fail(f"--tree {tree}: no such file")
+    setup_logging(f"robot {id_}", log_level, log_json)
+
+    from .memory import limit_arenas
+
+    limit_arenas()  # before Zenoh starts its threads
+
+    from .agent import RobotAgent, RobotConfig
+    from .bt.errors import BTError
+    from .platform import PlatformError
+
+    config = RobotConfig(
+        fleet=fleet,
+        id=id_,
+        tree=tree,
+        cid_db=cid_db or f"robot-{id_}.cid.db",
+        cid_arch=cid_arch,
+        capabilities=_capabilities(capabilities),
+        max_v=max_v,
+        max_w=max_w,
+        radius=radius,
+        spawn=_pose(spawn),
+        battery_capacity_wh=battery_wh,
+        battery_health=battery_health,
+        initial_battery_pct=battery_pct,
+        retrain_min_rows=retrain_min_rows,
+        retrain_epochs=retrain_epochs,
+        check_period_s=check_period,
+        stuck_s=stuck_s,
+        seed=seed,
+        field_cache=field_cache or None,
+    )
+    try:
+        agent = RobotAgent(
+            config, TransportSettings.from_env(connect=connect, listen=listen, mode=mode, lease_ms=lease_ms)
+        )
+    except TransportError as exc:
+        _fail(str(exc))
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        agent.start()
+    except (PlatformError, BTError, ValueError, OSError) as exc:
+        agent.close()
+        _fail(f"robot {id_} could not start: {exc}")
+    print(f"robot {id_} ready", flush=True)
+    try:
+        agent.run(stop)
+    finally:
+        agent.close()
