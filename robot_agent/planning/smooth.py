@@ -22,7 +22,8 @@ def segment_clear(free: np.ndarray, p0: tuple[float, float], p1: tuple[float, fl
             lo, hi = sorted((a0, a0 + da))
             lines = np.arange(np.floor(lo) + 1.0, np.ceil(hi))
             ts.append((lines - a0) / da)
-    t = np.unique(np.concatenate(ts))
+    # sorted, not np.unique: repeats are harmless here, and np.unique imports numpy.ma (1.2 MB of RSS)
+    t = np.sort(np.concatenate(ts))
     t = np.concatenate([t, (t[:-1] + t[1:]) * 0.5])
     x, y = x0 + t * dx, y0 + t * dy
     h, w = free.shape
