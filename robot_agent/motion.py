@@ -343,8 +343,8 @@ def avoid(
     k_static = round(limits.horizon_s / 0.2)
     if wish_is_clear(wish, current, points.tolist(), movers.tolist(), limits, k_static):
         return wish
-    vs = np.unique(np.concatenate((np.linspace(-0.6, 1.0, 7) * limits.max_v, [wish[0]])))
-    ws = np.unique(np.concatenate((np.linspace(-limits.max_w, limits.max_w, 9), [wish[1]])))
+    vs = np.sort(np.concatenate((np.linspace(-0.6, 1.0, 7) * limits.max_v, [wish[0]])))
+    ws = np.sort(np.concatenate((np.linspace(-limits.max_w, limits.max_w, 9), [wish[1]])))
     arcs = np.stack(np.meshgrid(vs, ws, indexing="ij"), axis=2).reshape(-1, 2)
     cands = np.vstack((np.column_stack((arcs, np.full(len(arcs), math.inf))), side_steps(limits)))
     times, pos = rollout(current, cands, limits, limits.dynamic_horizon_s)
