@@ -83,14 +83,22 @@ class FieldCache:
         return f
 
     def peek(self, cell: Cell) -> Field | None:
-        """The field from ``cell`` if it is in memory or on disk; never computes."""
-        f = self._mem.get(cell) or self._load(cell)
+        """The field from ``cell`` if this process holds it; never loads or computes.
+
+        Only what this process asked for counts, never what other robots happen to have put on disk by
+        now: which field a caller then uses (and so a path on ties) must not depend on timing.
+        """
+        f = self._mem.get(cell)
         if f is not None:
             self._remember(cell, f)
         return f
 
     def prefetch(self, cells: Iterable[Cell]) -> None:
-        """Make the fields of ``cells`` ready, computing first those no other robot is computing."""
+        """Make the fields of ``cells`` ready on disk, computing first those no other robot is computing.
+
+        It leaves this process's memory as it was, so what ``peek`` finds (and so every path) is the same
+        with or without the shared directory, however the work was shared out.
+        """
         if self.dir is None:
             return  # alone, the fields are computed when asked for, in the same order
         later = []
@@ -100,7 +108,8 @@ class FieldCache:
             if not self._try_compute(cell):
                 later.append(cell)
         for cell in later:
-            self.get(cell)
+            if self._load(cell) is None:
+                self._compute(cell, False, wait=True)
 
     # -- internals --------------------------------------------------------------------------
 
