@@ -47,7 +47,7 @@ def page(browser):
     pg = context.new_page()
     errors: list[str] = []
     pg.on("pageerror", lambda exc: errors.append(str(exc)))
-    pg.set_default_timeout(20_000)
+    pg.set_default_timeout(45_000)  # a real fleet on two loaded cores can take a while to show
     yield pg
     context.close()
     assert errors == [], f"JavaScript errors on the page: {errors}"

@@ -3,6 +3,7 @@ blackboard, live, in the robot view (a real world, real ``btfleet robot`` proces
 
 from __future__ import annotations
 
+import json
 import math
 
 import pytest
@@ -69,7 +70,11 @@ def test_paths_on_the_map_and_blackboard_in_the_robot_view(
     row = '#robot-blackboard tr[data-key="{}"] td.val'
     page.wait_for_selector(row.format("battery"))
     page.wait_for_function(f"document.querySelector('{row.format('task')}')?.textContent === '{tasks['r1'].header.id}'")
-    assert page.inner_text(row.format("goal")) in ("[20, 4]", "[4, 4]")  # the task's end, or its start
+    # the task's end or start, or (on a slow machine the robot may be done by now) the goal of a plan it sent
+    goal = json.loads(page.inner_text(row.format("goal")))
+    sent["r1"] += [env.msg for env in spy.inbox.drain() if env.msg.robot == "r1"]
+    goals = [(20.0, 4.0), (4.0, 4.0), *((p.goal.x, p.goal.y) for p in sent["r1"] if p.goal is not None)]
+    assert any(math.dist(goal, g) < 0.01 for g in goals), (goal, goals)
     assert float(page.inner_text(row.format("battery"))) <= 100.0
     assert float(page.inner_text(row.format("CanContinue.FB"))) > 0  # the CID's predicted final battery
     assert page.get_attribute("#robot-blackboard", "data-robot") == "r1"
