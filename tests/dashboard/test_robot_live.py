@@ -71,6 +71,7 @@ def test_paths_on_the_map_and_blackboard_in_the_robot_view(
     page.wait_for_selector(row.format("battery"))
     page.wait_for_function(f"document.querySelector('{row.format('task')}')?.textContent === '{tasks['r1'].header.id}'")
     # the task's end or start, or (on a slow machine the robot may be done by now) the goal of a plan it sent
+    page.wait_for_function(f"document.querySelector('{row.format('goal')}')?.textContent.startsWith('[')")
     goal = json.loads(page.inner_text(row.format("goal")))
     sent["r1"] += [env.msg for env in spy.inbox.drain() if env.msg.robot == "r1"]
     goals = [(20.0, 4.0), (4.0, 4.0), *((p.goal.x, p.goal.y) for p in sent["r1"] if p.goal is not None)]
