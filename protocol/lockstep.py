@@ -11,6 +11,14 @@ lockstep runs with the same seed see the same inputs at the same steps.
 
 The rule for senders: stamp every message with the simulated time of the step
 during which it is published (``t``, or ``stamp`` for world states).
+
+Who is in the fleet is an input too. Liveliness tokens arrive whenever the
+network brings them, so in lockstep a participant learns of a robot from the
+world's clock instead (``Roster``): ``Clock.robots`` lists the robots the world
+waits for, and a participant acts on the last clock of the step before the
+current one. The world republishes a step's clock when a robot registers during
+it, and always publishes all of step k's clocks before ``Clock(k + 1)``, so the
+last one of the step before is the same in every run.
 """
 
 from __future__ import annotations
@@ -64,3 +72,48 @@ class StepGate:
         out = [entry[3] for entry in sorted(self._held)]
         self._held.clear()
         return out
+
+
+class Roster:
+    """The robots that joined the fleet, learnt in an order and at steps that do not depend on timing.
+
+    Free-running, a robot joins when its liveliness token appears. In lockstep it joins at the step
+    after the last clock that first listed it. Losses are not the roster's business: a vanished token
+    is a fault, acted on at once.
+    """
+
+    def __init__(self) -> None:
+        self._live: set[str] = set()
+        self._reported: set[str] = set()
+        self._epoch = -1
+        self._step = -1
+        self._robots: tuple[str, ...] = ()
+        #: The robots of the last clock of the step before the newest one.
+        self._settled: tuple[str, ...] = ()
+        self._listed: set[str] = set()
+
+    def liveliness(self, robot: str, alive: bool) -> None:
+        if alive:
+            self._live.add(robot)
+        else:
+            self._live.discard(robot)
+            self._reported.discard(robot)
+
+    def clock(self, clock: Clock) -> None:
+        """Every clock received, repeats of a step included."""
+        if clock.epoch != self._epoch:  # a restarted world counts its steps anew
+            self._epoch, self._step = clock.epoch, -1
+        if clock.step > self._step:
+            self._settled, self._step = self._robots, clock.step
+        if clock.step == self._step:
+            self._robots = tuple(clock.robots)
+
+    def joined(self, lockstep: bool) -> list[str]:
+        """The robots new since the last call, in id order."""
+        if lockstep:
+            new = sorted(set(self._settled) - self._listed)
+            self._listed = set(self._settled)
+            return new
+        new = sorted(self._live - self._reported)
+        self._reported |= self._live
+        return new

@@ -25,7 +25,7 @@ import msgspec
 
 from protocol import keys
 from protocol.keys import WORLD_ID
-from protocol.lockstep import StepGate
+from protocol.lockstep import Roster, StepGate
 from protocol.messages import (
     PATH_MAX_POINTS,
     BtTreeRequest,
@@ -171,6 +171,8 @@ class RobotAgent:
         self.stations: dict = {}
         self.map_stations: list = []
         self.alive_robots: set[str] = set()
+        #: Robots joining, at steps that do not depend on timing in lockstep.
+        self.roster = Roster()
         self.cmd = self.cmd_last = (0.0, 0.0)
         self.handler_errors: collections.Counter[str] = collections.Counter()
         self._checks: dict[str, tuple] = {}
@@ -320,7 +322,11 @@ class RobotAgent:
         """One clock step: tick the tree once, answer the rest, command, report."""
         c = self.clock
         self.now, self.dt, self.lockstep = c.t, c.dt, c.mode == ClockMode.LOCKSTEP
+        if self.lockstep and not c.running:
+            self._step_done(c)  # the world's roll call: nothing moves until every participant is there
+            return
         self.tick_no += 1
+        self.alive_robots.update(self.roster.joined(self.lockstep))
         self.cmd, self.why = (0.0, 0.0), None
         self._watch_motion()
         self._write_blackboard()
@@ -356,7 +362,9 @@ class RobotAgent:
         try:
             if isinstance(item, LivelinessChange):
                 if item.role == "robot":
-                    (self.alive_robots.add if item.alive else self.alive_robots.discard)(item.id)
+                    self.roster.liveliness(item.id, item.alive)
+                    if not item.alive:
+                        self.alive_robots.discard(item.id)
                 return
             self._handle(item)
         except Exception as exc:  # a message must never take the robot down
@@ -376,6 +384,7 @@ class RobotAgent:
                 env.query.drop()
             return
         if topic is keys.CLOCK:
+            self.roster.clock(msg)
             if msg.epoch > max(self.platform.epoch, self._new_epoch or 0) and self.platform.epoch:
                 self._new_epoch = msg.epoch  # the world was restarted: register again before the next step
             elif self.clock is None or msg.step > self.clock.step:

@@ -25,7 +25,7 @@ from pathlib import Path
 from protocol import keys
 from protocol.codec import ProtocolError, decode, encode
 from protocol.keys import WORLD_ID
-from protocol.lockstep import StepGate
+from protocol.lockstep import Roster, StepGate
 from protocol.messages import (
     Clock,
     ClockMode,
@@ -100,6 +100,8 @@ class StationServer:
         self.clock: Clock | None = None
         #: Lockstep: inputs wait here until two steps after their stamp (protocol.lockstep).
         self.gate = StepGate()
+        #: Robots joining, at steps that do not depend on timing in lockstep.
+        self.roster = Roster()
         self._maps: collections.deque = collections.deque()
         self._pending: tuple[list[TaskSubmission], str] | None = None
         self._map_asked = -1e18
@@ -217,6 +219,7 @@ class StationServer:
             self._refuse(topic.name, *problem)
             return
         if topic is keys.CLOCK:
+            self.roster.clock(msg)
             self._tick(msg)
         elif topic is keys.SUBMIT:
             self._submit(item)
@@ -284,12 +287,18 @@ class StationServer:
             self._dock_answers(self.docks.robot_gone(robot, self.auction.t))
 
     def _liveliness(self, robot: str, alive: bool) -> None:
+        self.roster.liveliness(robot, alive)
         if alive:
-            self.auction.robot_alive(robot)
+            if self.clock is not None and self.clock.mode == ClockMode.FREE:
+                self._joins(lockstep=False)
             return
         log.warning("robot %s vanished (liveliness)", robot)
         self.auction.robot_lost(robot)
         self._dock_answers(self.docks.robot_gone(robot, self.auction.t))
+
+    def _joins(self, lockstep: bool) -> None:
+        for robot in self.roster.joined(lockstep):
+            self.auction.robot_alive(robot)
 
     def _tick(self, clock: Clock) -> None:
         lockstep = clock.mode == ClockMode.LOCKSTEP
@@ -307,6 +316,7 @@ class StationServer:
         self.auction.lag = self.gate.lag(clock) if lockstep else 0.0
         self.auction.advance(clock.t)
         with self.auction.batch():  # the step's inputs first; rounds they complete close together
+            self._joins(lockstep)
             for item in self.gate.release(clock) if lockstep else self.gate.release_all():
                 self._safely(self._handle, item)
         self.auction.clock(clock.t)

@@ -83,6 +83,10 @@ class Lockstep:
         self.members[key] = Participant(role, id_, step, heard=now)
         return True
 
+    def robots(self) -> list[str]:
+        """The robots waited for, in id order (``Clock.robots``)."""
+        return sorted(id_ for role, id_ in self.members if role == "robot")
+
     def leave(self, role: str, id_: str) -> bool:
         return self.members.pop((role, id_), None) is not None
 

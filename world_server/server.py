@@ -204,7 +204,12 @@ class WorldServer:
         world = self.world
         mode = ClockMode.LOCKSTEP if self.lockstep else ClockMode.FREE
         speed = 1.0 if self.lockstep else self.options.speed
-        clock = Clock(t=world.t, step=world.steps, dt=world.dt, mode=mode, speed=speed, epoch=self.epoch)
+        robots = self.lockstep.robots() if self.lockstep else []
+        # Lockstep, until every expected participant is there: a roll call, answered without acting (a
+        # robot's first state would show only the robots registered before it).
+        running = self.lockstep is None or self.lockstep.quorum
+        clock = Clock(t=world.t, step=world.steps, dt=world.dt, mode=mode, speed=speed, running=running,
+                      epoch=self.epoch, robots=robots)  # fmt: skip
         self.node.publish(keys.CLOCK, clock)
         self._last_clock_wall = time.monotonic()
 

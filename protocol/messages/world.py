@@ -29,10 +29,16 @@ class Clock(Message, kw_only=True):
     mode: ClockMode = ClockMode.FREE
     #: Simulated seconds per wall second requested (free mode).
     speed: Annotated[float, msgspec.Meta(gt=0, le=1e6)] = 1.0
+    #: False during a lockstep roll call: the world waits for its expected participants, who answer
+    #: ``StepDone`` without acting, so that the first step acted on sees the whole fleet.
     running: bool = True
     #: The world process's incarnation: it rises when the world is restarted (0: a world that does not say).
     #: Robots that see a higher one register again (``RobotRegistration.resume``).
     epoch: Count = 0
+    #: Lockstep: the robots the world waits for at this step, in id order (empty when free-running).
+    #: Participants learn of a robot from the last clock of the step before (``protocol.lockstep.Roster``),
+    #: so every run learns of it at the same step; liveliness arrives whenever the network brings it.
+    robots: Annotated[list[Id], msgspec.Meta(max_length=10_000)] = []
 
 
 class StepDone(Message, kw_only=True):

@@ -81,9 +81,12 @@ def _without_wall(s: dict) -> dict:
     return {k: v for k, v in s.items() if k not in WALL_KEYS}
 
 
-def test_lockstep_same_seed_same_events_and_summary(tmp_path: Path):
+@pytest.mark.parametrize("robots", [2, 5])
+def test_lockstep_same_seed_same_events_and_summary(tmp_path: Path, robots: int):
+    """Five robots start beside each other: each one's first scan shows the others, and both stations
+    hear every robot join, whatever order their processes started in."""
     scenario = tmp_path / "small.toml"
-    scenario.write_text(SMALL)
+    scenario.write_text(SMALL.replace("robots = 2", f"robots = {robots}"))
     runs = []
     for name in ("a", "b"):
         out = tmp_path / name

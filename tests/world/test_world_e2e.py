@@ -97,6 +97,23 @@ def test_lockstep_waits_for_every_participant(start_world, robots, router_endpoi
     assert r.drive(0.2, 0.0, 10).step >= start + 10
 
 
+def test_lockstep_roll_call_lists_the_robots_and_nothing_runs_until_all_are_there(start_world, robots):
+    start_world("--expect", "2")
+    a, b = robots("a"), robots("b")
+    assert a.register(spawn=Pose(x=5.0, y=5.0)).accepted
+    a.wait(lambda: a.clock and a.clock.robots == ["a"], what="a clock listing a")
+    assert not a.clock.running and a.clock.step == 0
+    assert b.register(spawn=Pose(x=8.0, y=5.0)).accepted
+    a.wait(lambda: a.clock.robots == ["a", "b"], what="a clock listing a and b")
+    assert not a.clock.running, "one participant has not answered the roll call yet"
+    step_all([a, b], [None, None])
+    state = a.await_step()
+    assert (a.clock.step, a.clock.running, a.clock.robots) == (1, True, ["a", "b"])
+    assert state.step == 1
+    b.close()  # its token vanishes: the world stops waiting for it and stops listing it
+    a.wait(lambda: a.step(None) and a.clock.robots == ["a"], what="a clock without b")
+
+
 @pytest.mark.parametrize(
     ("name", "size", "origin"), [("warehouse", (30.18, 50.22), (-15.1, -25.0)), ("depot", (30.2, 15.35), (0.0, 0.0))]
 )
