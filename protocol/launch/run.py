@@ -294,6 +294,7 @@ class Runner:
     def _world_spec(self, map_arg: str) -> ProcessSpec:
         sc = self.sc
         n = (self.layout and len(self.layout.robots) + len(self.layout.stations)) or sc.robots + sc.stations
+        n += 1  # and the runner: else its StepDone could start the clock before the last robot registers
         clock = ["--lockstep", "--expect", str(n)] if sc.clock == "lockstep" else ["--speed", f"{sc.speed:g}"]
         if sc.dt is not None:
             clock += ["--dt", f"{sc.dt:g}"]
