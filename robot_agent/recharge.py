@@ -7,7 +7,8 @@ a task) ``cancel`` gives the dock back.
 
 Stations answer ``DockRequest`` with ``DockReservation`` (granted with the dock's position, queued, or
 denied); the request is re-sent until an answer comes. With no station process heard (``StationInfo``),
-the robot drives to a dock point of the map's nearest station without a reservation.
+or none answering, the robot drives to a dock of the map's nearest station site without a reservation:
+the k-th dock for the k-th robot in id order, so robots without a station do not all head for one dock.
 
 On docking the return leg becomes a CID row and the CID's recharge check runs (retraining on the worker
 thread when more than 20 % of its rows are new); the retrained network is swapped in on undocking,
@@ -109,12 +110,17 @@ class Recharger:
             self._request(DockAction.RESERVE)
             self._start_leg(here, (free[sid].pose.x, free[sid].pose.y))
             return True
-        sites = {s.id: s for s in ag.map_stations if s.docks and s.id not in self.refused}
+        # No station answers, so nobody reserves: robots spread over a site's docks by rank rather than
+        # all heading for the same one; a site whose station refused or went quiet only as a last resort.
+        sites = {s.id: s for s in ag.map_stations if s.docks}
+        sites = {s: site for s, site in sites.items() if s not in self.refused} or sites
         sid = self._nearest(here, {s: (site.docks[0].x, site.docks[0].y) for s, site in sites.items()})
         if sid is None:
             return False
-        self.station, self.dock, self.phase = sid, (sites[sid].docks[0].x, sites[sid].docks[0].y), "driving"
-        log.info("no station heard: heading for dock 0 of %s at (%.2f, %.2f) unreserved", sid, *self.dock)
+        docks = sites[sid].docks
+        k = sorted(ag.alive_robots | {ag.id}).index(ag.id) % len(docks)
+        self.station, self.dock, self.phase = sid, (docks[k].x, docks[k].y), "driving"
+        log.info("no station heard: heading for dock %d of %s at (%.2f, %.2f) unreserved", k, sid, *self.dock)
         self._start_leg(here, self.dock)
         return True
 

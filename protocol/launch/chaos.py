@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import collections
 import json
+import math
 import os
 import random
 import signal
@@ -207,8 +208,12 @@ def chaos_runner_class():
             #: Process names killed on purpose, and robots' simulated time of death.
             self.killed: set[str] = set()
             self.robot_killed_at: dict[str, float] = {}
-            self._resume: list[tuple[float, Any]] = []
-            self._restart: list[tuple[float, Any, str]] = []
+            #: (wall time due, process, simulated time it went down)
+            self._resume: list[tuple[float, Any, float]] = []
+            #: (wall time due, spec, why, simulated time it went down)
+            self._restart: list[tuple[float, Any, str, float]] = []
+            #: Simulated seconds processes were down or stopped: they do not count against the time limit.
+            self.downtime_s = 0.0
             #: Stages of the processes started again (in ``self.sups``, so they are polled and watched).
             self._extra: list[str] = []
             self.restarts: list[dict[str, Any]] = []
@@ -230,9 +235,16 @@ def chaos_runner_class():
                 self._faults()
             self.display(state)
 
+        def _sim_limit(self) -> float:
+            """The scenario's limit plus the downtime so far, held while a process is still down: a
+            downtime is wall seconds, and a fast simulation would otherwise end the run before it is over."""
+            if self._resume or self._restart:
+                return math.inf
+            return self.sc.sim_time_limit_s + self.downtime_s
+
         def _stop_all(self):
             self._take_final()
-            for _, proc in self._resume:  # never leave a stopped process behind
+            for _, proc, _t in self._resume:  # never leave a stopped process behind
                 _signal(proc.pid, signal.SIGCONT)
             self._resume.clear()
             for stage in reversed(self._extra):  # before the router goes
@@ -247,13 +259,15 @@ def chaos_runner_class():
         # Faults ------------------------------------------------------------------------------
         def _faults(self) -> None:
             now, t = time.monotonic(), self.obs.t
-            for when, proc in [r for r in self._resume if r[0] <= now]:
-                self._resume.remove((when, proc))
-                _signal(proc.pid, signal.SIGCONT)
-                self._note(t, "resumed", proc.spec.name)
-            for when, spec, why in [r for r in self._restart if r[0] <= now]:
-                self._restart.remove((when, spec, why))
-                self._relaunch(spec, why)
+            for entry in [r for r in self._resume if r[0] <= now]:
+                self._resume.remove(entry)
+                _signal(entry[1].pid, signal.SIGCONT)
+                self.downtime_s += t - entry[2]
+                self._note(t, "resumed", entry[1].spec.name)
+            for entry in [r for r in self._restart if r[0] <= now]:
+                self._restart.remove(entry)
+                self.downtime_s += t - entry[3]
+                self._relaunch(entry[1], entry[2])
             for fault in [f for f in self.pending if f.at <= t]:
                 if self._inject(fault, t):
                     self.pending.remove(fault)
@@ -268,7 +282,7 @@ def chaos_runner_class():
                     self.robot_killed_at[proc.spec.name.split("@", 1)[1]] = t
                 else:
                     _signal(proc.pid, signal.SIGSTOP)
-                    self._resume.append((time.monotonic() + fault.seconds, proc))
+                    self._resume.append((time.monotonic() + fault.seconds, proc, t))
                 robot = proc.spec.name.split("@", 1)[1]
                 held = sorted(v.task_id for v in self.obs.tasks.values() if v.state in HELD and v.robot == robot)
                 self._note(t, fault.kind, proc.spec.name, seconds=fault.seconds, holding=",".join(held) or "-")
@@ -281,7 +295,7 @@ def chaos_runner_class():
             if fault.kind == "kill-station":
                 self.restarts.append({"station": name.split("@", 1)[1], "before": self._task_ids(name), "t": t})
             self._kill(proc)
-            self._restart.append((time.monotonic() + fault.seconds, proc.spec, fault.kind))
+            self._restart.append((time.monotonic() + fault.seconds, proc.spec, fault.kind, t))
             self._note(t, fault.kind, name, seconds=fault.seconds)
             return True
 

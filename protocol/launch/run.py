@@ -497,6 +497,9 @@ class Runner:
         (self.dir / "layout.json").write_text(json.dumps(doc, indent=2) + "\n")
 
     # The run -----------------------------------------------------------------------------------
+    def _sim_limit(self) -> float:
+        return self.sc.sim_time_limit_s
+
     def _loop(self) -> None:
         sc, obs = self.sc, self.obs
         next_rss = 0.0
@@ -517,8 +520,8 @@ class Runner:
             if self._hold_clock() if sc.clock == "lockstep" else obs.finished(len(self.task_ids)):
                 self.ended = "every task completed or failed"
                 return
-            if obs.t >= sc.sim_time_limit_s:
-                self.ended = f"simulated time limit ({sc.sim_time_limit_s:g} s)"
+            if obs.t >= self._sim_limit():
+                self.ended = f"simulated time limit ({self._sim_limit():g} s)"
                 return
             if now - wall0 >= sc.wall_time_limit_s:
                 self.ended = f"wall time limit ({sc.wall_time_limit_s:g} s)"
