@@ -65,6 +65,11 @@ _SPEAKER_FIELD = {"bid": "robot", "ack": "robot", "transfer_ack": "robot", "anno
 
 #: Wall seconds to wait for this step's state before stepping without it (a lost message, never a decision).
 _STATE_WAIT_S = 10.0
+#: Time constant (simulated s) of the cruising speed, the CID's V for CanContinue and CanReturn.
+CRUISE_TAU_S = 10.0
+#: The slowest V the CID is asked about: its synthetic data spans 0.1-0.5 m/s, and below that its
+#: predictions are extrapolations (a robot turning on the spot read 0.06 m/s and "could not continue").
+MIN_CID_SPEED = 0.1
 
 
 @dataclass
@@ -179,6 +184,7 @@ class RobotAgent:
         self._cannot_continue: str | None = None
         self._stuck_ref: tuple[float, float, float] | None = None
         self._stuck_until = -math.inf
+        self._cruise: float | None = None
         self._info_at = -math.inf
         self._info_last: tuple | None = None
         self._clock_wall = 0.0
@@ -329,6 +335,7 @@ class RobotAgent:
         self.alive_robots.update(self.roster.joined(self.lockstep))
         self.cmd, self.why = (0.0, 0.0), None
         self._watch_motion()
+        self._track_speed()
         self._write_blackboard()
         self.tree.tick()
         self._watch_queue()
@@ -466,9 +473,20 @@ class RobotAgent:
         return self.platform.odometer_m()
 
     def speed(self) -> float:
-        """The current linear speed, or the last task's average while standing (the CID's V input)."""
-        v = abs(self.platform.velocity().v)
-        return v if v > 0.05 else self.cid.avg_speed
+        """The CID's V for CanContinue and CanReturn: the current speed, smoothed over the last
+        ``CRUISE_TAU_S`` of driving (accelerating, turning and giving way dip the raw reading), or the last
+        task's average before the robot has driven; at least ``MIN_CID_SPEED``."""
+        v = self._cruise if self._cruise is not None else self.cid.avg_speed
+        return max(v, MIN_CID_SPEED)
+
+    def _track_speed(self) -> None:
+        st = self.platform.state
+        v = abs(st.velocity.v) if st is not None else 0.0
+        if v <= 0.05:
+            return  # standing says nothing about how fast the robot drives
+        k = min(1.0, self.dt / CRUISE_TAU_S)
+        cruise = self.cid.avg_speed if self._cruise is None else self._cruise  # from the last task's average
+        self._cruise = cruise + k * (v - cruise)
 
     def drive(self) -> DriveStep:
         st = self.platform.state

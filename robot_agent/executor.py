@@ -97,6 +97,8 @@ class Executor:
     real: Leg | None = None
     finals: dict[str, _Final] = field(default_factory=dict)
     completed: list[str] = field(default_factory=list)
+    #: (task id, round) of tasks the robot told their owner it does not hold.
+    disowned: set[tuple[str, int]] = field(default_factory=set)
     _handover_at: tuple[int, float] | None = None
 
     # Commitment -------------------------------------------------------------------------------------
@@ -278,10 +280,13 @@ class Executor:
 
     # Messages ----------------------------------------------------------------------------------------
     def on_status(self, status: TaskStatus, role: str, speaker: str) -> None:
-        """The owner's word on our task: confirm a completion, or drop a task it gave to someone else."""
+        """The owner's word on our task: confirm a completion, drop a task it gave to someone else, or disown
+        one it says we hold."""
         final = self.finals.get(status.task_id)
         if final and role == "station" and speaker == final.owner and status.state == TaskState.COMPLETED:
             del self.finals[status.task_id]
+        if role == "station":
+            self._disown(status, speaker)
         q: Assignment | None = self.agent.queued
         mine = q is not None and role == "station" and speaker == q.owner and status.task_id == q.task_id
         if mine and status.round >= q.round and (status.robot != self.agent.id or status.state not in HELD_STATES):
@@ -297,6 +302,29 @@ class Executor:
             log.warning("%s: owner %s says %s (%s); dropping it", a.task_id, speaker, status.state, status.robot)
             self.store_partial("aborted")
             self.agent.release(f"owner gave it to {status.robot or 'nobody'}", keep_queue=True)
+
+    def _disown(self, status: TaskStatus, owner: str) -> None:
+        """The owner names this robot as the holder of a task it neither holds nor finished (the robot dropped
+        it while the owner took a late acknowledgement as acceptance): a FAILED report says so, once per
+        round, and the owner auctions the task again instead of waiting for a robot that will never do it."""
+        ag = self.agent
+        if status.robot != ag.id or status.state not in (TaskState.ASSIGNED, TaskState.UNDERWAY):
+            return
+        held = {x.task_id for x in (ag.assignment, ag.queued) if x is not None}
+        key = (status.task_id, status.round)
+        if status.task_id in held or status.task_id in self.finals or status.task_id in self.completed:
+            return
+        if key in self.disowned:
+            return
+        if len(self.disowned) > 1000:
+            self.disowned.clear()
+        self.disowned.add(key)
+        why = f"{ag.id} does not hold it (dropped before round {status.round} was confirmed)"
+        log.warning("%s: owner %s says we hold it in round %d; we do not: reporting it failed", status.task_id,
+                    owner, status.round)  # fmt: skip
+        report = TaskProgress(task_id=status.task_id, robot=ag.id, round=status.round, state=TaskState.FAILED,
+                              t=ag.now, reason=why)  # fmt: skip
+        ag.node.publish(keys.PROGRESS, report, subject=owner)
 
     def give_back(self, q: Assignment, reason: str) -> None:
         """Report a queued task (never started) failed to its owner, which auctions it again."""

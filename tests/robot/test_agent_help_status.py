@@ -8,7 +8,7 @@ import math
 import pytest
 
 from protocol import keys
-from protocol.messages import BidKind, BtTree, BtTreeRequest, HelpReason, NodeStatus
+from protocol.messages import BidKind, BtTree, BtTreeRequest, HelpReason, NodeStatus, TaskState
 from robot_agent import trees
 from robot_agent.bt.builder import load_tree, stub_leaves
 
@@ -68,3 +68,29 @@ def test_tree_status_queryable_and_malformed_messages(start_world, start_robot, 
     proc.wait(10)
     err = proc.stderr.read()
     assert err.count("dropped a message") >= 2, err[-2000:]
+
+
+def test_a_robot_disowns_a_task_its_owner_says_it_holds(start_world, start_robot, station):
+    """The owner took a late acknowledgement as acceptance of a task the robot had dropped: the robot says
+    it does not hold it (FAILED, once per round), so the owner auctions it again. One it holds, it keeps."""
+    start_world()
+    s = station()
+    start_robot("r1", "--spawn", "4,4,0")
+    held = s.task((5.0, 4.0), (9.0, 4.0))
+    assert s.award(held, "r1").accept
+    for round_ in (3, 3, 4):
+        s._status("s1-0777", TaskState.ASSIGNED, "r1", round_)
+        s._status(held.header.id, TaskState.ASSIGNED, "r1", 1)
+        for _ in range(5):
+            s.poll(0.1)
+
+    def failed(task_id):
+        return [p for p in s.heard.progress if p.task_id == task_id and p.state == TaskState.FAILED]
+
+    s.wait(lambda: len(failed("s1-0777")) >= 2, 20, "the disowning reports")
+    for _ in range(10):
+        s.poll(0.1)
+    reports = failed("s1-0777")
+    assert [(p.robot, p.round) for p in reports] == [("r1", 3), ("r1", 4)]
+    assert "does not hold it" in reports[0].reason
+    assert failed(held.header.id) == []
