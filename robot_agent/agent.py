@@ -65,11 +65,32 @@ _SPEAKER_FIELD = {"bid": "robot", "ack": "robot", "transfer_ack": "robot", "anno
 
 #: Wall seconds to wait for this step's state before stepping without it (a lost message, never a decision).
 _STATE_WAIT_S = 10.0
-#: Time constant (simulated s) of the cruising speed, the CID's V for CanContinue and CanReturn.
-CRUISE_TAU_S = 10.0
-#: The slowest V the CID is asked about: its synthetic data spans 0.1-0.5 m/s, and below that its
-#: predictions are extrapolations (a robot turning on the spot read 0.06 m/s and "could not continue").
-MIN_CID_SPEED = 0.1
+
+
+@dataclass
+class CruiseSpeed:
+    """How fast the robot drives: the CID's V for CanContinue and CanReturn ("the current speed", seed 3.3.5).
+
+    The raw reading dips whenever the robot accelerates, turns on the spot or gives way, and the CID,
+    trained on 0.1-0.5 m/s, extrapolates wildly below that: a robot turning at 0.06 m/s "could not
+    continue" a task it had just won. So the reading is smoothed over ``tau_s`` of driving (standing does
+    not count), starting from the last task's average, and never taken below ``floor``.
+    """
+
+    tau_s: float = 10.0
+    floor: float = 0.1
+    moving: float = 0.05
+    smoothed: float | None = None
+
+    def update(self, v: float, dt: float, start: float) -> None:
+        if v <= self.moving:
+            return
+        k = min(1.0, dt / self.tau_s)
+        before = start if self.smoothed is None else self.smoothed
+        self.smoothed = before + k * (v - before)
+
+    def value(self, fallback: float) -> float:
+        return max(self.smoothed if self.smoothed is not None else fallback, self.floor)
 
 
 @dataclass
@@ -184,7 +205,7 @@ class RobotAgent:
         self._cannot_continue: str | None = None
         self._stuck_ref: tuple[float, float, float] | None = None
         self._stuck_until = -math.inf
-        self._cruise: float | None = None
+        self.cruise = CruiseSpeed()
         self._info_at = -math.inf
         self._info_last: tuple | None = None
         self._clock_wall = 0.0
@@ -473,20 +494,13 @@ class RobotAgent:
         return self.platform.odometer_m()
 
     def speed(self) -> float:
-        """The CID's V for CanContinue and CanReturn: the current speed, smoothed over the last
-        ``CRUISE_TAU_S`` of driving (accelerating, turning and giving way dip the raw reading), or the last
-        task's average before the robot has driven; at least ``MIN_CID_SPEED``."""
-        v = self._cruise if self._cruise is not None else self.cid.avg_speed
-        return max(v, MIN_CID_SPEED)
+        """The CID's V for CanContinue and CanReturn (``CruiseSpeed``)."""
+        return self.cruise.value(self.cid.avg_speed)
 
     def _track_speed(self) -> None:
         st = self.platform.state
-        v = abs(st.velocity.v) if st is not None else 0.0
-        if v <= 0.05:
-            return  # standing says nothing about how fast the robot drives
-        k = min(1.0, self.dt / CRUISE_TAU_S)
-        cruise = self.cid.avg_speed if self._cruise is None else self._cruise  # from the last task's average
-        self._cruise = cruise + k * (v - cruise)
+        if st is not None:
+            self.cruise.update(abs(st.velocity.v), self.dt, self.cid.avg_speed)
 
     def drive(self) -> DriveStep:
         st = self.platform.state
