@@ -203,6 +203,9 @@ class RobotAgent:
         self.handler_errors: collections.Counter[str] = collections.Counter()
         self._checks: dict[str, tuple] = {}
         self._cannot_continue: str | None = None
+        #: Tasks this robot could not continue, and when: it bids CANNOT for them until it has recharged
+        #: (else a bid made at the last task's speed wins the task back, and CanContinue gives it up again).
+        self.gave_up: dict[str, float] = {}
         self._stuck_ref: tuple[float, float, float] | None = None
         self._stuck_until = -math.inf
         self.cruise = CruiseSpeed()
@@ -576,6 +579,7 @@ class RobotAgent:
         result = self._check("continue", (a.auction_id, done), self._can_reach_goal)
         if not result.ok:
             self._cannot_continue = a.auction_id
+            self.gave_up[a.task_id] = self.now
             self.continue_reason = result.reason
             self.why = (HelpReason.BATTERY, result.reason)
             log.info("cannot continue %s: %s", a.task_id, result.reason)

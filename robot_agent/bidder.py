@@ -161,6 +161,8 @@ class Bidder:
         h = ann.task
         start, goal = (h.start.x, h.start.y), (h.goal.x, h.goal.y)
         before = 0.0
+        if busy is None and h.id in ag.gave_up:
+            busy = f"gave {h.id} up at {ag.gave_up[h.id]:g} s (could not continue it) and has not recharged since"
         if busy is not None:
             value, kind, reason, evaluations = math.inf, BidKind.CANNOT, busy, []
         else:

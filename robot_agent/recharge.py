@@ -147,6 +147,7 @@ class Recharger:
         ag = self.agent
         self.phase = "docked"
         self.dockings += 1
+        ag.gave_up.clear()  # recharged: it may try the tasks it gave up again
         ag.driver.stop()
         if self.leg is not None and ag.now > self.leg.t0:
             ag.cid.store_row(self.leg.row(ag.now, ag.battery(), ag.odometer(), "finished", ag.position()))

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from protocol.messages import Drop, GoTo, HelpReason, Pick
+from protocol.messages import BidKind, Drop, GoTo, HelpReason, Pick, TaskState
 
 from .conftest import HALL
 
@@ -65,3 +65,21 @@ def test_a_transfer_nobody_can_take_is_a_help_call_and_retried(start_world, star
     s.wait(lambda: any(a.task.id == tid and a.round >= 3 for _, a in s.heard.announces), 60, "a retried round")
     assert s.completed(tid) is None
     assert [i for i in s.heard.infos if i.robot == "r1"][-1].committed_task == tid
+
+
+def test_a_robot_does_not_bid_again_for_a_task_it_gave_up_until_it_recharged(start_world, start_robot, station):
+    """Bidding uses the last task's speed, CanContinue the cruising speed: near the margin a robot could win
+    back the task it just gave up and give it up again, round after round (seen: 2386 rounds)."""
+    start_world("--expect", "2")
+    s = station()
+    start_robot("r1", "--spawn", "4,4,0", "--battery-wh", "1.0", "--battery-pct", "8")
+    body = [GoTo(x=4.0, y=4.0), Pick(duration_s=1.0), GoTo(x=20.0, y=4.0), Drop(duration_s=1.0)]
+    task = s.task((4.0, 4.0), (20.0, 4.0), body=body)
+    s.wait_bid(s.announce(task), "r1")
+    assert s.award(task, "r1").accept
+    tid = task.header.id
+    s.wait(lambda: any(a.task.id == tid and a.round == 2 for _, a in s.heard.announces), 90, "r1's transfer round")
+    s._status(tid, TaskState.QUEUED, None, 2)  # the owner takes it back, as on a failed transfer's help call
+    s.wait(lambda: [i for i in s.heard.infos if i.robot == "r1"][-1].committed_task is None, 20, "r1 free")
+    again = s.wait_bid(s.announce(task, round_=3), "r1")
+    assert again.kind == BidKind.CANNOT and f"gave {tid} up" in again.reason, again
