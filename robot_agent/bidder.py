@@ -168,9 +168,9 @@ class Bidder:
         else:
             if after is not None:
                 route, first = ag.remaining_route_leg()
-                result = ag.cid.bid_after(route, battery, start, goal, h.requirements, first)
+                result = ag.cid.bid_after(route, battery, start, goal, h.requirements, first, ag.speed())
             else:
-                result = ag.cid.bid((pose.x, pose.y), battery, start, goal, h.requirements)
+                result = ag.cid.bid((pose.x, pose.y), battery, start, goal, h.requirements, ag.speed())
             value, kind, reason = result.value, result.kind, result.reason
             evaluations = result.evaluations if result.legs and math.isfinite(result.dB) else []
             if evaluations:

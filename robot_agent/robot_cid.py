@@ -99,9 +99,17 @@ class RobotCID:
         self.store.close()
 
     # Decisions ------------------------------------------------------------------------------------------
-    def bid(self, position: Point, battery: float, start: Point, goal: Point, requirements) -> BidResult:
-        """The BID for a task (three chained evaluations), with one model for all three."""
-        return compute_bid(
+    def bid(self, position: Point, battery: float, start: Point, goal: Point, requirements,
+            continue_speed: float | None = None) -> BidResult:  # fmt: skip
+        """The BID for a task (three chained evaluations), with one model for all three.
+
+        With ``continue_speed`` a finite BID also needs CanContinue to hold at the task's start (one
+        virtual task from ``position`` through the start to the goal at that speed): a robot must not win a
+        task its own check would give up at once. The two can disagree near the margin (three legs at the
+        last task's speed against one leg at the cruising speed), and a paper-CID run re-auctioned one
+        task thousands of times that way.
+        """
+        result = compute_bid(
             self.slot.model,
             self._task_plans,
             position=position,
@@ -112,13 +120,20 @@ class RobotCID:
             requirements=requirements,
             capabilities=self.capabilities,
         )
+        if continue_speed is None or not math.isfinite(result.value):
+            return result
+        check = self.can_reach([position, start, goal], battery, continue_speed)
+        if check.ok:
+            return result
+        return BidResult(math.inf, math.inf, math.inf, (), f"CanContinue would fail at the start: {check.reason}")
 
     def prefetch(self, targets: list[Point]) -> None:
         """Ready the distance fields of these bid targets (task starts) before bidding on them."""
         self.planner.prefetch(targets)
 
     def bid_after(self, route: list[Point], battery: float, start: Point, goal: Point, requirements,
-                  first_leg: tuple[float, int] | None = None) -> BidResult:  # fmt: skip
+                  first_leg: tuple[float, int] | None = None,
+                  continue_speed: float | None = None) -> BidResult:  # fmt: skip
         """The BID for a task queued after the current one (queue depth 1).
 
         One evaluation along the rest of the current task (``route``, from the pose to its goal), then the
@@ -129,7 +144,7 @@ class RobotCID:
         if not rest.ok:
             reason = rest.reason or "the current task would use the battery up"
             return BidResult(math.inf, math.inf, math.inf, (), f"cannot queue it: {reason}")
-        after = self.bid(route[-1], rest.final_battery, start, goal, requirements)
+        after = self.bid(route[-1], rest.final_battery, start, goal, requirements, continue_speed)
         if not math.isfinite(after.value):
             return after
         dt, db = rest.dT + after.dT, rest.dB + after.dB

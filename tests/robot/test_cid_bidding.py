@@ -104,3 +104,19 @@ def test_leg_rule_and_speed_helpers(model):
     assert evaluate_leg(model, "x", 10.0, 2, 6.0, 0.3).dB == math.inf
     assert average_speed(30.0, 100.0, 0.2) == pytest.approx(0.3)
     assert average_speed(0.0, 0.0, 0.2) == 0.2
+
+
+def test_a_bid_asks_can_continue_at_the_start_when_given_the_cruising_speed():
+    """A robot must not win a task its own CanContinue would give up at once (a bid/continue loop)."""
+    from robot_agent.robot_cid import RobotCID
+
+    g = np.zeros((100, 450), dtype=bool)  # 45 m x 10 m, open
+    cid = RobotCID(Planner(GridMap(g, 0.1), robot_radius=0.2, margin=0.05, stations={"s1": (1.0, 5.0)}))
+    # 19 m to the start, 20 m of task, 39 m back: about 2.6 min and 13 % at the last task's 0.5 m/s.
+    args = ((1.0, 5.0), 20.0, (20.0, 5.0), (40.0, 5.0), [])
+    assert cid.bid(*args).kind is BidKind.BID
+    assert cid.bid(*args, continue_speed=0.5).kind is BidKind.BID
+    # Driving at 0.1 m/s, the 39 m to the goal take 6.5 min and about 32 %: more than the 20 % left.
+    slow = cid.bid(*args, continue_speed=0.1)
+    assert slow.kind is BidKind.CANNOT and slow.reason.startswith("CanContinue would fail at the start"), slow
+    cid.close()
