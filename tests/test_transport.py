@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import time
 
 import msgspec
 import pytest
@@ -118,7 +119,10 @@ def test_bad_query_gets_an_error_reply(make_node):
     thread = threading.Thread(target=loop)
     thread.start()
     try:
-        replies = list(client.session.get(client.keys.key(keys.MAP, keys.WORLD_ID), payload=b"\x01\x02", timeout=5))
+        # Ask again while nobody answers: the queryable reaches the router a little after serve() returns.
+        deadline, replies = time.monotonic() + 10, []
+        while not replies and time.monotonic() < deadline:
+            replies = list(client.session.get(client.keys.key(keys.MAP, keys.WORLD_ID), payload=b"\x01\x02", timeout=2))
     finally:
         stop.set()
         thread.join()
