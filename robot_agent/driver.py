@@ -1,9 +1,11 @@
 """Driving to a point: plan on the map, follow the path with avoidance, replan when blocked.
 
 The executor (GoTo, Handover) and the recharger (to a dock) share this. A replan marks what the scan
-sees near the robot as blocked for the planner, so the new path goes around it; if nothing is found
-the dynamic blocks are forgotten and the static path is tried again. After ``max_failures`` plans in a
-row find nothing, the drive fails.
+sees near the robot as blocked for the planner, so the new path goes around it. What blocked earlier
+replans toward the same goal stays blocked for ``block_memory_s``: a robot that forgot it would swing
+between two gaps of a row of parked robots, each gap blocked only while the robot stood at it. If
+nothing is found the remembered blocks, then all dynamic blocks, are dropped and the plan tried again.
+After ``max_failures`` plans in a row find nothing, the drive fails.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import numpy as np
 from protocol.messages import Pose, RangeScan
 
 from .motion import MotionLimits, PathFollower
+from .planning.planner import scan_hits
 from .tracks import Tracker
 
 log = logging.getLogger("btfleet.robot.driver")
@@ -40,10 +43,21 @@ class DriveStep:
 class Driver:
     """Drives one goal at a time; ``step`` is called once per clock step while driving."""
 
-    def __init__(self, planner, limits: MotionLimits, *, block_range: float = 1.5, max_failures: int = 5) -> None:
+    def __init__(
+        self,
+        planner,
+        limits: MotionLimits,
+        *,
+        block_range: float = 2.0,
+        block_memory_s: float = 60.0,
+        max_failures: int = 5,
+    ) -> None:
         self.planner = planner
         self.limits = limits
         self.block_range = block_range
+        self.block_memory_s = block_memory_s
+        #: (simulated time, map-frame points) of what blocked each replan toward the current goal.
+        self.blocks: list[tuple[float, np.ndarray]] = []
         self.max_failures = max_failures
         self.goal: Point | None = None
         self.tolerance = limits.goal_tolerance
@@ -90,7 +104,7 @@ class Driver:
         tol = tolerance if tolerance is not None else self.limits.goal_tolerance
         if self.goal is not None and math.dist(goal, self.goal) < 1e-6 and tol == self.tolerance:
             return
-        self.goal, self.tolerance = goal, tol
+        self.goal, self.tolerance, self.blocks = goal, tol, []
         if self.follower is not None:
             self.plan_seq += 1
         self.follower, self.failures, self._retry_at = None, 0, -math.inf
@@ -119,17 +133,18 @@ class Driver:
 
     def _plan(self, pose: Pose, scan: RangeScan | None, t: float) -> bool:
         start = (pose.x, pose.y)
-        self.planner.clear_dynamic()
         if scan is not None:
-            self._block_near(pose, scan)
-        # The static path read off a distance field (shared with the bids' estimates) when what the
-        # scan blocked does not touch it; else an exact search around the blocks.
-        plan = self.planner.estimate(start, self.goal)
-        if plan is not None and not self.planner.path_clear(plan.waypoints, dynamic=True):
-            plan = self.planner.plan(start, self.goal, dynamic=True)
-        if plan is None and scan is not None:
-            self.planner.clear_dynamic()
-            plan = self.planner.plan(start, self.goal, dynamic=False)
+            self._remember_blocks(pose, scan, t)
+        # Around everything remembered, then around what blocks the robot now, then the static map.
+        attempts = [[p for _, p in self.blocks], [self.blocks[-1][1]]] if scan is not None else []
+        if len(self.blocks) < 2:
+            attempts = attempts[:1]
+        plan = None
+        for blocks in [*attempts, []]:
+            plan = self._plan_around(start, blocks)
+            if plan is not None:
+                break
+        self.planner.clear_dynamic()
         if plan is None:
             self.failures += 1
             self._retry_at = t + 1.0
@@ -140,15 +155,31 @@ class Driver:
         self.plan_seq += 1
         return True
 
-    def _block_near(self, pose: Pose, scan: RangeScan) -> None:
-        """Block what the scan sees within ``block_range``: the obstacle that stopped the robot."""
+    def _plan_around(self, start: Point, blocks: list[np.ndarray]):
+        """The static path read off a distance field (shared with the bids' estimates) when ``blocks``
+        do not touch it; else an exact search around them."""
+        self.planner.clear_dynamic()
+        # As wide as the follower wants to stay from things that may move, so the path it is given
+        # does not lead through a gap it will refuse (two parked robots 0.7 m apart).
+        radius = self.limits.radius + max(self.limits.clearance, self.limits.dynamic_margin)
+        for points in blocks:
+            self.planner.block_points(points, radius)
+        plan = self.planner.estimate(start, self.goal)
+        if plan is not None and blocks and not self.planner.path_clear(plan.waypoints, dynamic=True):
+            plan = self.planner.plan(start, self.goal, dynamic=True)
+        return plan
+
+    def _remember_blocks(self, pose: Pose, scan: RangeScan, t: float) -> None:
+        """Keep what the scan sees within ``block_range`` (the obstacle that stopped the robot), and
+        forget blocks older than ``block_memory_s``."""
         near = RangeScan(
             angle_min=scan.angle_min,
             angle_increment=scan.angle_increment,
             range_max=scan.range_max,
             ranges=[r if r <= self.block_range else scan.range_max for r in scan.ranges],
         )
-        self.planner.block_scan((pose.x, pose.y, pose.theta), near)
+        self.blocks = [(at, p) for at, p in self.blocks if t - at <= self.block_memory_s]
+        self.blocks.append((t, scan_hits((pose.x, pose.y, pose.theta), near)))
 
     def step(self, pose: Pose, velocity: tuple[float, float], scan: RangeScan, t: float, dt: float) -> DriveStep:
         out = self._step(pose, velocity, scan, t, dt)

@@ -184,7 +184,7 @@ class Planner:
 
         Returns how many cells became blocked. Later ``plan(..., dynamic=True)`` calls avoid them.
         """
-        pts = np.asarray(list(points), dtype=float).reshape(-1, 2)
+        pts = np.asarray(points if isinstance(points, np.ndarray) else list(points), dtype=float).reshape(-1, 2)
         if pts.size == 0:
             return 0
         r = self.inflation if radius is None else radius
@@ -201,14 +201,7 @@ class Planner:
 
     def block_scan(self, pose: tuple[float, float, float], scan: RangeScan, radius: float | None = None) -> int:
         """Block around every scan hit (rays shorter than ``range_max``), seen from ``pose`` (x, y, theta)."""
-        ranges = np.asarray(scan.ranges, dtype=float)
-        if ranges.size == 0:
-            return 0
-        angles = pose[2] + scan.angle_min + scan.angle_increment * np.arange(ranges.size)
-        hit = ranges < scan.range_max * 0.999
-        xs = pose[0] + ranges[hit] * np.cos(angles[hit])
-        ys = pose[1] + ranges[hit] * np.sin(angles[hit])
-        return self.block_points(zip(xs.tolist(), ys.tolist(), strict=True), radius)
+        return self.block_points(scan_hits(pose, scan), radius)
 
     def clear_dynamic(self) -> None:
         """Forget every dynamic block."""
@@ -295,3 +288,11 @@ def _grid_length(cells: list[tuple[int, int]]) -> float:
     """Length in cells of a path of 8-connected cells."""
     diagonal = sum(1 for (r0, c0), (r1, c1) in itertools.pairwise(cells) if r0 != r1 and c0 != c1)
     return (len(cells) - 1 - diagonal) + SQRT2 * diagonal
+
+
+def scan_hits(pose: tuple[float, float, float], scan: RangeScan) -> np.ndarray:
+    """Map-frame points (N x 2) of the rays of ``scan`` that hit something, seen from ``pose`` (x, y, theta)."""
+    ranges = np.asarray(scan.ranges, dtype=float)
+    angles = pose[2] + scan.angle_min + scan.angle_increment * np.arange(ranges.size)
+    hit = ranges < scan.range_max * 0.999
+    return np.column_stack((pose[0] + ranges[hit] * np.cos(angles[hit]), pose[1] + ranges[hit] * np.sin(angles[hit])))
