@@ -1,6 +1,11 @@
 """Allocation quality on true path costs: centralized optimum (a), greedy nearest idle robot (b), and a
 scorer for the allocation a fleet actually made.
 
+Two families of heuristics in the same model say how far a better auction could go (``bench/alloc_policies.py``):
+``auction_model`` (one task at a time to the robot that would finish it first, with a queue of some depth,
+optionally re-auctioning queued tasks when a robot frees) and ``insertion`` (every task inserted at its best
+place in some robot's whole route, knowing all tasks at once).
+
 Path model: a robot drives its planner's static-map shortest path from where it is to a task's start, then
 to its goal, then on to its next task; routes are open (no return to a station). Times are distances over
 one effective speed measured in the simulation, so makespans compare allocations, not driving.
@@ -65,14 +70,16 @@ class Plan:
 
 
 def route_lengths(inst: Instance, routes: list[list[int]]) -> list[float]:
-    out = []
-    for r, route in enumerate(routes):
-        total, prev = 0.0, None
-        for j in route:
-            total += (inst.reach[r, j] if prev is None else inst.link[prev, j]) + inst.leg[j]
-            prev = j
-        out.append(total)
-    return out
+    return [_route_length(inst, r, route) for r, route in enumerate(routes)]
+
+
+def _route_length(inst: Instance, r: int, route: list[int]) -> float:
+    """Robot ``r``'s start to its first task, then each task's leg and the link to the next (metres)."""
+    total, prev = 0.0, None
+    for j in route:
+        total += (inst.reach[r, j] if prev is None else inst.link[prev, j]) + inst.leg[j]
+        prev = j
+    return total
 
 
 def _plan(inst: Instance, method: str, routes: list[list[int]], **kw) -> Plan:
@@ -208,6 +215,75 @@ def greedy(inst: Instance) -> Plan:
         where[r] = j
         routes[r].append(j)
     return _plan(inst, "greedy", routes)
+
+
+def auction_model(inst: Instance, queue: int, reauction: bool = False) -> Plan:
+    """An idealized auction in the path model: no messages, no conflicts, every task known at time 0.
+
+    While some robot has room (its task under way plus ``queue`` more), the (robot, task) pair that would
+    finish soonest is awarded: the robot's BID chains after what it holds, and BID = dB x dT grows with
+    that time for identical robots. Otherwise time moves to the next completion. ``reauction``: when a
+    robot frees, every queued task (not started) goes back to auction.
+    """
+    n_r, _ = inst.reach.shape
+    held: list[list[tuple[float, int]]] = [[] for _ in range(n_r)]  # (finish time, task), in order
+    routes: list[list[int]] = [[] for _ in range(n_r)]
+    open_ = set(range(inst.leg.size))
+    now = 0.0
+
+    def finish(r: int, j: int) -> float:
+        last = held[r][-1] if held[r] else None
+        before, d = (last[0], inst.link[last[1], j]) if last else (now, _reach(inst, routes[r], r, j))
+        return max(before, now) + d + inst.leg[j]
+
+    while open_:
+        room = [r for r in range(n_r) if len(held[r]) < 1 + queue]
+        if room:
+            _, r, j = min((finish(r, j), r, j) for r in room for j in sorted(open_))
+            held[r].append((finish(r, j), j))
+            routes[r].append(j)
+            open_.discard(j)
+            continue
+        now = min(h[0][0] for h in held if h)
+        for r in range(n_r):
+            held[r] = [x for x in held[r] if x[0] > now + 1e-9]
+            if reauction and len(held[r]) > 1:
+                for _, j in held[r][1:]:
+                    routes[r].remove(j)
+                    open_.add(j)
+                held[r] = held[r][:1]
+    name = f"auction model, queue {queue}" + (", re-auction" if reauction else "")
+    return _plan(inst, name, routes)
+
+
+def _reach(inst: Instance, route: list[int], r: int, j: int) -> float:
+    return float(inst.reach[r, j] if not route else inst.link[route[-1], j])
+
+
+def insertion(inst: Instance, objective: str) -> Plan:
+    """Sequential insertion with every task known: the (task, robot, place) that raises ``objective``
+    least goes in first. ``"sum"``: the robot's route length grows least (total distance); ``"max"``:
+    the robot's route is shortest afterwards (makespan)."""
+    if objective not in ("sum", "max"):
+        raise ValueError(f"objective must be 'sum' or 'max', not {objective!r}")
+    n_r = inst.reach.shape[0]
+    routes: list[list[int]] = [[] for _ in range(n_r)]
+    open_ = set(range(inst.leg.size))
+    while open_:
+        lengths = route_lengths(inst, routes)
+        best = None
+        for j in sorted(open_):
+            for r in range(n_r):
+                for at in range(len(routes[r]) + 1):
+                    cand = [*routes[r][:at], j, *routes[r][at:]]
+                    new = _route_length(inst, r, cand)
+                    cost = new - lengths[r] if objective == "sum" else new
+                    if best is None or cost < best[0]:
+                        best = (cost, r, cand)
+        _, r, cand = best
+        routes[r] = cand
+        open_.difference_update(cand)
+    return _plan(inst, f"insertion, {'total distance' if objective == 'sum' else 'makespan'}", routes)
 
 
 def scored(inst: Instance, method: str, routes: list[list[int]]) -> Plan:
