@@ -25,9 +25,13 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import logging
+import math
 from typing import Any
 
 from .messages import Clock
+
+log = logging.getLogger("btfleet.lockstep")
 
 #: Steps between a message's stamp and the step that acts on it.
 LAG_STEPS = 2
@@ -48,6 +52,13 @@ class StepGate:
         self.lag_steps = lag_steps
         self._held: list[tuple[float, str, int, Any]] = []
         self._arrival = itertools.count()
+        #: The release limit so far, and how many messages came after it had passed their stamp: each
+        #: one is acted on a step later than in a run where it came in time (lockstep is then not
+        #: reproducible).
+        self._released_to = -math.inf
+        self.late = 0
+        #: (key, stamp) of what was held lately: a repeat (a re-sent bid or announcement) is not late.
+        self._seen: dict[tuple[str, float], None] = {}
 
     def __len__(self) -> int:
         return len(self._held)
@@ -57,11 +68,23 @@ class StepGate:
         return self.lag_steps * clock.dt
 
     def hold(self, envelope: Any) -> None:
-        heapq.heappush(self._held, (stamp_of(envelope.msg), envelope.key, next(self._arrival), envelope))
+        stamp = stamp_of(envelope.msg)
+        first = (envelope.key, stamp) not in self._seen
+        if first:
+            self._seen[(envelope.key, stamp)] = None
+            if len(self._seen) > 4096:
+                del self._seen[next(iter(self._seen))]
+        if first and stamp <= self._released_to:
+            self.late += 1
+            if self.late == 1 or self.late % 100 == 0:
+                log.warning("lockstep: %s stamped %.2f s came after its step was released (%d so far)",
+                            envelope.key, stamp, self.late)  # fmt: skip
+        heapq.heappush(self._held, (stamp, envelope.key, next(self._arrival), envelope))
 
     def release(self, clock: Clock) -> list[Any]:
         """Everything stamped at or before ``clock.t - lag``, in (stamp, key, arrival) order."""
         limit = clock.t - self.lag(clock) + 1e-9
+        self._released_to = max(self._released_to, limit)
         out = []
         while self._held and self._held[0][0] <= limit:
             out.append(heapq.heappop(self._held)[3])

@@ -144,6 +144,10 @@ class Driver:
             plan = self._plan_around(start, blocks)
             if plan is not None:
                 break
+        if scan is not None and plan is not None:
+            via = ", ".join(f"({x:.1f}, {y:.1f})" for x, y in plan.waypoints[1:4])
+            log.info("new path around %d of %d remembered blocks: %.1f m via %s", len(blocks), len(self.blocks),
+                     plan.d, via)  # fmt: skip
         self.planner.clear_dynamic()
         if plan is None:
             self.failures += 1

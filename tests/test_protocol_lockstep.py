@@ -28,6 +28,17 @@ def test_gate_releases_two_steps_after_the_stamp_in_stamp_then_key_order():
     assert len(gate) == 0
 
 
+def test_gate_counts_a_message_that_came_after_its_step_was_released_but_not_a_repeat():
+    gate = StepGate()
+    gate.hold(_bid("r1", 0.0))
+    assert [e.msg.robot for e in gate.release(_clock(2, []))] == ["r1"]
+    gate.hold(_bid("r1", 0.0))  # the same bid again (a re-sent answer): not late
+    gate.hold(_bid("r2", 0.0))  # first heard now, two steps after its stamp was released
+    gate.hold(_bid("r3", 0.2))  # in time for step 4
+    assert gate.late == 1
+    assert [e.msg.robot for e in gate.release(_clock(4, []))] == ["r1", "r2", "r3"]
+
+
 def test_lockstep_joins_come_from_the_last_clock_of_the_step_before():
     roster = Roster()
     roster.liveliness("r9", True)  # liveliness never adds a robot in lockstep
