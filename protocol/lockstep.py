@@ -1,13 +1,15 @@
 """Lockstep ordering: act only on inputs stamped at least two steps before the current one.
 
-Through one router, messages keep their order per link, but a process's
-subscribers call back on separate threads, so a message sent in step k can be
-drained after the world's ``Clock(k + 1)``. It can never be later than
-``Clock(k + 2)``: the world publishes that only after every participant
-reported step k + 1 done, and each participant sends what it stamps k before
-its ``StepDone(k + 1)``. So at clock time T a participant releases the inputs
-stamped at or before ``T - 2 dt``, sorted by (stamp, key, arrival), and two
-lockstep runs with the same seed see the same inputs at the same steps.
+Through one router, messages keep their order per link, and a node's inbox is fed
+on Zenoh's network thread (``Node.subscribe``), so what was sent in step k is in
+the inbox before the world's ``Clock(k + 1)``. The gate does not rely on that
+alone. With Zenoh's default of one Python thread per subscriber, messages of
+different subscribers could be drained in another order. Under the load of 50
+robots on two cores, a few came even after ``Clock(k + 2)``, and the two runs
+diverged. So at clock time T a participant releases the inputs stamped at or
+before ``T - 2 dt``, sorted by (stamp, key, arrival), and two lockstep runs with
+the same seed see the same inputs at the same steps. ``StepGate.late`` counts
+the messages that came after their step was released; each one is logged.
 
 The rule for senders: stamp every message with the simulated time of the step
 during which it is published (``t``, or ``stamp`` for world states).

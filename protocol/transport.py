@@ -3,9 +3,10 @@
 Settings come from CLI options and ``BTFLEET_*`` environment variables.
 Multicast scouting is off unless asked for: endpoints are explicit.
 
-Zenoh calls back on its own threads. ``Inbox`` turns those callbacks into one
-ordered, thread-safe queue that the process's single main loop drains; payloads
-are decoded there, and bad ones are logged, counted and dropped.
+Zenoh calls back on its own threads: subscribers on its network thread, in arrival order
+(``indirect=False``), queryables and liveliness on Python threads of their own. ``Inbox``
+turns those callbacks into one ordered, thread-safe queue that the process's single main
+loop drains; payloads are decoded there, and bad ones are logged, counted and dropped.
 """
 
 from __future__ import annotations
@@ -116,6 +117,11 @@ class TransportSettings:
         if self.mode != "client":
             # Peers behind a router hear each other only through gossip.
             cfg.insert_json5("scouting/gossip/enabled", "true")
+        # Zenoh drops a message whose link queue stays full for 1 ms. In an auction burst (50 robots
+        # bidding for 40 tasks at one step) a busy station's link stays full longer, and a bid lost there
+        # reaches it only when re-sent: a lockstep run then diverges. Wait up to 100 ms, with more room.
+        cfg.insert_json5("transport/link/tx/queue/congestion_control/drop/wait_before_drop", "100000")
+        cfg.insert_json5("transport/link/tx/queue/size/data", "8")
         if self.lease_ms:
             cfg.insert_json5("transport/link/tx/lease", str(self.lease_ms))
             cfg.insert_json5("transport/link/tx/keep_alive", "4")
@@ -204,10 +210,11 @@ class Inbox:
     def __len__(self) -> int:
         return len(self._queue)
 
-    def drain(self) -> list[Envelope | LivelinessChange]:
-        """Everything received so far, in arrival order; malformed payloads are dropped and counted."""
+    def drain(self, limit: int | None = None) -> list[Envelope | LivelinessChange]:
+        """Everything received so far (at most ``limit`` items), in arrival order; malformed payloads are
+        dropped and counted."""
         out: list[Envelope | LivelinessChange] = []
-        while self._queue:
+        while self._queue and (limit is None or len(out) < limit):
             key, payload, query = self._queue.popleft()
             if isinstance(payload, LivelinessChange):
                 out.append(payload)
@@ -294,9 +301,15 @@ class Node:
             self.sent += 1
 
     def subscribe(self, key_exprs: str | Iterable[str]) -> None:
-        """Deliver samples on these key expressions into this node's inbox."""
+        """Deliver samples on these key expressions into this node's inbox.
+
+        The inbox is fed on Zenoh's network thread (``indirect=False``), not on a Python thread per
+        subscriber: samples of all subscribers then reach the inbox in the order they arrived, so a bid
+        published before its robot's StepDone is never behind the clock that StepDone released.
+        """
+        handler = zenoh.handlers.Callback(self.inbox.on_sample, indirect=False)
         for key_expr in [key_exprs] if isinstance(key_exprs, str) else key_exprs:
-            self._declared.append(self.session.declare_subscriber(key_expr, self.inbox.on_sample))
+            self._declared.append(self.session.declare_subscriber(key_expr, handler))
 
     def watch_liveliness(self, role: str = "*") -> None:
         """Deliver appearing and vanishing liveliness tokens (current ones included) into the inbox."""

@@ -65,6 +65,10 @@ _SPEAKER_FIELD = {"bid": "robot", "ack": "robot", "transfer_ack": "robot", "anno
 
 #: Wall seconds to wait for this step's state before stepping without it (a lost message, never a decision).
 _STATE_WAIT_S = 10.0
+#: Wall seconds between Keep-alives while one lockstep step runs long. The world evicts a participant it
+#: has not heard from for its lockstep_timeout (10 s), and 50 robots bidding for 40 tasks in one step on
+#: two cores take longer than that: an evicted robot rejoins a step later, and the run diverges.
+KEEPALIVE_S = 2.0
 
 
 @dataclass
@@ -180,6 +184,8 @@ class RobotAgent:
         self.clock = None
         self.lockstep = False
         self.done_step = -1
+        #: monotonic() of the last StepDone or Keep-alive sent.
+        self._heard_at = 0.0
         self.tick_no = 0
         #: Lockstep: inputs wait here until two steps after their stamp (protocol.lockstep).
         self.gate = StepGate()
@@ -381,7 +387,17 @@ class RobotAgent:
     def _step_done(self, c) -> None:
         if c.mode == ClockMode.LOCKSTEP:
             self.node.publish(keys.STEP_DONE, StepDone(participant=self.id, role="robot", step=c.step))
+            self._heard_at = time.monotonic()
         self.done_step = c.step
+
+    def keep_alive(self) -> None:
+        """Keep-alive, called between the parts of a long step: in lockstep, at most every KEEPALIVE_S
+        wall seconds, repeat the StepDone of the last finished step. The world only notes that it heard
+        from the robot; no decision reads it, so runs stay reproducible."""
+        if not self.lockstep or self.done_step < 0 or time.monotonic() - self._heard_at < KEEPALIVE_S:
+            return
+        self.node.publish(keys.STEP_DONE, StepDone(participant=self.id, role="robot", step=self.done_step))
+        self._heard_at = time.monotonic()
 
     def _clamped(self, cmd: tuple[float, float]) -> tuple[float, float]:
         v = max(-self.cfg.max_v, min(self.cfg.max_v, cmd[0]))

@@ -199,6 +199,7 @@ class Bidder:
     def _send(self, ann: AuctionAnnouncement, bid: Bid) -> None:
         self.agent.node.publish(keys.BID, bid, subject=ann.auctioneer)
         self.bids_sent += 1
+        self.agent.keep_alive()  # a burst of bids can outlast the world's patience with a silent robot
 
     # Awards -----------------------------------------------------------------------------------------
     def _decide(self, award: Award, busy: str | None) -> None:

@@ -94,7 +94,7 @@ class Recharger:
         self.refused.clear()
         ag.driver.stop()
         if was_docked:
-            ag.cid.swap(ag.now, wait=ag.lockstep)
+            ag.cid.swap(ag.now, wait=ag.lockstep, keep_alive=ag.keep_alive)
 
     # Choosing a dock -----------------------------------------------------------------------------------
     def _choose(self) -> bool:

@@ -232,8 +232,12 @@ class RobotCID:
             log.info("retraining the CID on %d rows (%.0f %% new)", self.store.count(), 100 * self.store.new_fraction())
         return started
 
-    def swap(self, t: float, wait: bool) -> bool:
-        """Swap a finished retraining in (``wait``: join the thread first, for a deterministic step)."""
+    def swap(self, t: float, wait: bool, keep_alive=None) -> bool:
+        """Swap a finished retraining in (``wait``: join the thread first, for a deterministic step;
+        ``keep_alive`` is called about every second while waiting)."""
+        while wait and keep_alive is not None and self.trainer.busy:
+            self.trainer.join(1.0)
+            keep_alive()
         if not self.trainer.swap_if_ready(wait=wait):
             if self.trainer.last_error:
                 log.warning("CID retraining failed: %s", self.trainer.last_error)

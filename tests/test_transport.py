@@ -10,7 +10,7 @@ import pytest
 
 from protocol import keys
 from protocol.logs import setup_logging
-from protocol.messages import ErrorReply, HelpCall, HelpReason, MapRequest, OccupancyGrid, Pose
+from protocol.messages import ErrorReply, HelpCall, HelpReason, MapRequest, OccupancyGrid, Pose, StepDone
 from protocol.transport import Envelope, LivelinessChange, TransportError, TransportSettings
 from tests.conftest import wait_for
 from tests.strategies import minimal
@@ -49,6 +49,32 @@ def test_publish_subscribe_through_router(make_node):
 
     got = wait_for(received, what="the help call")
     assert got[0].msg == call and got[0].key == "btfleet/" + a.keys.fleet + "/robot/r1/help"
+
+
+def test_samples_of_two_subscribers_reach_the_inbox_in_the_order_sent_and_drain_in_bounded_shares(make_node):
+    a, b = make_node("robot", "r1"), make_node("station", "s1")
+    b.subscribe([b.keys.any_speaker(keys.HELP), b.keys.any_speaker(keys.STEP_DONE, role="robot")])
+    got: list = []
+
+    def both_heard():
+        if not got:
+            a.publish(keys.HELP, HelpCall(robot="r1", pose=Pose(x=0, y=0), reason=HelpReason.IMMOBILE, seq=0))
+        got.extend(e for e in b.inbox.drain() if isinstance(e, Envelope))
+        return got
+
+    wait_for(both_heard, what="the first help call")  # both subscriptions are in place from here on
+    got.clear()
+    for i in range(200):  # alternate two subscribers' topics: one Python thread each would mix them up
+        a.publish(keys.HELP, HelpCall(robot="r1", pose=Pose(x=0, y=0), reason=HelpReason.IMMOBILE, seq=i + 1))
+        a.publish(keys.STEP_DONE, StepDone(participant="r1", step=i))
+    wait_for(lambda: len(b.inbox) >= 400, what="400 samples")
+    first = b.inbox.drain(limit=150)
+    rest = b.inbox.drain()
+    assert len(first) == 150 and len(first) + len(rest) >= 400
+    late_probes = [e for e in first + rest if isinstance(e.msg, HelpCall) and e.msg.seq == 0]
+    order = [(e.msg.seq, "help") if isinstance(e.msg, HelpCall) else (e.msg.step + 1, "done")
+             for e in first + rest if e not in late_probes]  # fmt: skip
+    assert order == [(i + 1, kind) for i in range(200) for kind in ("help", "done")]
 
 
 def test_malformed_message_is_logged_counted_and_dropped(make_node, caplog):

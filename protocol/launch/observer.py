@@ -126,11 +126,12 @@ class Observer:
         }
 
     # Input --------------------------------------------------------------------------------------
-    def pump(self, timeout: float = 0.0) -> int:
-        """Take everything received so far (waiting up to ``timeout`` s for the first); return how many."""
+    def pump(self, timeout: float = 0.0, limit: int | None = None) -> int:
+        """Take what was received so far, at most ``limit`` items (waiting up to ``timeout`` s for the
+        first); return how many."""
         if timeout > 0 and not len(self.node.inbox):
             self.node.inbox.wait(timeout)
-        items = self.node.inbox.drain()
+        items = self.node.inbox.drain(limit)
         for item in items:
             if isinstance(item, LivelinessChange):
                 self._liveliness(item)

@@ -511,7 +511,9 @@ class Runner:
             for sup in self.sups.values():
                 sup.poll()
             self._check_crashes()
-            obs.pump(0.1)
+            # A bounded share per turn: in a bid burst of a large fleet the runner would otherwise decode
+            # for longer than the world waits for its StepDone, and be evicted from lockstep.
+            obs.pump(0.1, limit=2000)
             now = time.monotonic()
             if now >= next_rss:
                 self._sample_rss()

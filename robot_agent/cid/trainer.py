@@ -91,6 +91,12 @@ class Trainer:
         self._thread.start()
         return True
 
+    def join(self, timeout: float) -> None:
+        """Wait up to ``timeout`` wall seconds for the retraining under way, if any."""
+        thread = self._thread
+        if thread is not None:
+            thread.join(timeout)
+
     def swap_if_ready(self, *, wait: bool = False, timeout: float | None = None) -> bool:
         """Swap the retrained network in if it is done (``wait``: join the thread first)."""
         thread = self._thread
