@@ -30,6 +30,13 @@ def world(
     expect: Annotated[
         int, typer.Option("--expect", help="Lockstep: hold step 0 until this many participants joined.")
     ] = 0,
+    lockstep_timeout: Annotated[
+        float | None,
+        typer.Option(
+            "--lockstep-timeout",
+            help="Lockstep: wall seconds of silence before a participant is evicted (default: the map's, 10).",
+        ),
+    ] = None,
     max_steps: Annotated[int, typer.Option("--max-steps", help="Stop after this many steps (0: never).")] = 0,
     duration: Annotated[float, typer.Option("--duration", help="Stop at this simulated time (0: never).")] = 0.0,
     connect: options.Connect = None,
@@ -56,6 +63,8 @@ def world(
         raise typer.BadParameter(f"{speed} is not in (0, 1e6]", param_hint="--speed")
     if dt is not None and not (math.isfinite(dt) and 0 < dt <= 10):
         raise typer.BadParameter(f"{dt} is not in (0, 10] seconds", param_hint="--dt")
+    if lockstep_timeout is not None and not (math.isfinite(lockstep_timeout) and 0 < lockstep_timeout <= 86400):
+        raise typer.BadParameter(f"{lockstep_timeout} is not in (0, 86400] seconds", param_hint="--lockstep-timeout")
     if obstacles is not None and not 0 <= obstacles <= 10000:
         raise typer.BadParameter(f"{obstacles} is not in 0..10000", param_hint="--obstacles")
     try:
@@ -66,6 +75,8 @@ def world(
     params = wmap.params
     if dt is not None:
         params = dataclasses.replace(params, world=dataclasses.replace(params.world, dt=dt))
+    if lockstep_timeout is not None:
+        params = dataclasses.replace(params, world=dataclasses.replace(params.world, lockstep_timeout=lockstep_timeout))
     world_ = World(wmap, seed=seed, params=params, obstacles=obstacles)
     settings = options.transport_settings(connect, listen, mode)
     opts = ServerOptions(lockstep=lockstep, speed=speed or 1.0, expect=expect, max_steps=max_steps, duration=duration)

@@ -49,6 +49,12 @@ STAGES = ("router", "world", "stations", "robots", "dashboard")
 LOG_TAIL_LINES = 15
 
 
+#: The world's default patience with a silent lockstep participant (world_server/params.py), and what a
+#: run gives each of its processes instead once they are more than 20.
+LOCKSTEP_TIMEOUT_S = 10.0
+LOCKSTEP_TIMEOUT_PER_PROCESS_S = 0.5
+
+
 class RunError(RuntimeError):
     """The run could not be set up (a process that did not start, a map that did not answer)."""
 
@@ -187,6 +193,7 @@ class Runner:
         self.obs: Observer | None = None
         #: Lockstep: the last step reported done, and the stamp cut-off at which the run froze the clock.
         self._reported_step = -1
+        self._reported_at = 0.0
         self._frozen_t: float | None = None
         self.layout: generate.Layout | None = None
         self.task_ids: list[str] = []
@@ -296,6 +303,9 @@ class Runner:
         n = (self.layout and len(self.layout.robots) + len(self.layout.stations)) or sc.robots + sc.stations
         n += 1  # and the runner: else its StepDone could start the clock before the last robot registers
         clock = ["--lockstep", "--expect", str(n)] if sc.clock == "lockstep" else ["--speed", f"{sc.speed:g}"]
+        if sc.clock == "lockstep" and n > LOCKSTEP_TIMEOUT_S / LOCKSTEP_TIMEOUT_PER_PROCESS_S:
+            # Many processes share the cores: a step that needs a second of CPU takes tens of seconds.
+            clock += ["--lockstep-timeout", f"{n * LOCKSTEP_TIMEOUT_PER_PROCESS_S:g}"]
         if sc.dt is not None:
             clock += ["--dt", f"{sc.dt:g}"]
         if sc.obstacles is not None:
@@ -546,14 +556,20 @@ class Runner:
         """
         c = self.obs.clock
         if c is None or c.step <= self._reported_step:
+            if self._frozen_t is None and self._reported_step >= 0 and time.monotonic() - self._reported_at > 2.0:
+                self._step_done(self._reported_step)  # Keep-alive: still decoding a burst behind the clock
             return self._frozen_t is not None
         cutoff = c.t - LAG_STEPS * c.dt
         if self.obs.finished_by(len(self.task_ids), cutoff):
             self._frozen_t = cutoff
             return True
-        self.node.publish(keys.STEP_DONE, StepDone(participant="runner", role="client", step=c.step))
+        self._step_done(c.step)
         self._reported_step = c.step
         return False
+
+    def _step_done(self, step: int) -> None:
+        self.node.publish(keys.STEP_DONE, StepDone(participant="runner", role="client", step=step))
+        self._reported_at = time.monotonic()
 
     def _sample_rss(self) -> None:
         """Each robot's peak RSS so far (VmHWM only grows; sampled so a robot that dies still counts), and

@@ -104,6 +104,7 @@ def test_world_refuses_a_bad_map_file(tmp_path, case):
         (["--speed", "0"], "--speed"),
         (["--dt", "nan"], "--dt"),
         (["--obstacles", "-4"], "--obstacles"),
+        (["--lockstep-timeout", "0"], "--lockstep-timeout"),
         (["--map", "/nonexistent/map.toml"], "cannot read map"),
         (["--map", "moon"], "unknown map 'moon'"),
     ],
