@@ -37,6 +37,10 @@ log = logging.getLogger("btfleet.lockstep")
 
 #: Steps between a message's stamp and the step that acts on it.
 LAG_STEPS = 2
+#: Wall seconds between Keep-alives while a participant's step runs long: the StepDone of the last step
+#: it finished, again. The world evicts a participant it has not heard from for its lockstep_timeout
+#: (10 s), and 50 robots bidding for 40 tasks in one step on two cores take longer than that.
+KEEPALIVE_S = 2.0
 
 
 def stamp_of(msg: Any) -> float:

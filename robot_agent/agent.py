@@ -25,7 +25,7 @@ import msgspec
 
 from protocol import keys
 from protocol.keys import WORLD_ID
-from protocol.lockstep import Roster, StepGate
+from protocol.lockstep import KEEPALIVE_S, Roster, StepGate
 from protocol.messages import (
     PATH_MAX_POINTS,
     BtTreeRequest,
@@ -65,10 +65,6 @@ _SPEAKER_FIELD = {"bid": "robot", "ack": "robot", "transfer_ack": "robot", "anno
 
 #: Wall seconds to wait for this step's state before stepping without it (a lost message, never a decision).
 _STATE_WAIT_S = 10.0
-#: Wall seconds between Keep-alives while one lockstep step runs long. The world evicts a participant it
-#: has not heard from for its lockstep_timeout (10 s), and 50 robots bidding for 40 tasks in one step on
-#: two cores take longer than that: an evicted robot rejoins a step later, and the run diverges.
-KEEPALIVE_S = 2.0
 
 
 @dataclass

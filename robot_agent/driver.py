@@ -133,12 +133,13 @@ class Driver:
 
     def _plan(self, pose: Pose, scan: RangeScan | None, t: float) -> bool:
         start = (pose.x, pose.y)
+        # Around everything remembered, then around what blocks the robot now, then the static map.
+        attempts: list[list[np.ndarray]] = []
         if scan is not None:
             self._remember_blocks(pose, scan, t)
-        # Around everything remembered, then around what blocks the robot now, then the static map.
-        attempts = [[p for _, p in self.blocks], [self.blocks[-1][1]]] if scan is not None else []
-        if len(self.blocks) < 2:
-            attempts = attempts[:1]
+            attempts.append([p for _, p in self.blocks])
+            if len(self.blocks) > 1:
+                attempts.append([self.blocks[-1][1]])
         plan = None
         for blocks in [*attempts, []]:
             plan = self._plan_around(start, blocks)

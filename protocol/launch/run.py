@@ -34,7 +34,7 @@ import msgspec
 
 from protocol import keys
 from protocol.keys import WORLD_ID
-from protocol.lockstep import LAG_STEPS
+from protocol.lockstep import KEEPALIVE_S, LAG_STEPS
 from protocol.messages import ErrorReply, MapRequest, OccupancyGrid, StepDone, SubmitReply, TaskState, TaskSubmission
 from protocol.transport import Node, TransportSettings
 
@@ -556,7 +556,11 @@ class Runner:
         """
         c = self.obs.clock
         if c is None or c.step <= self._reported_step:
-            if self._frozen_t is None and self._reported_step >= 0 and time.monotonic() - self._reported_at > 2.0:
+            if (
+                self._frozen_t is None
+                and self._reported_step >= 0
+                and time.monotonic() - self._reported_at > KEEPALIVE_S
+            ):
                 self._step_done(self._reported_step)  # Keep-alive: still decoding a burst behind the clock
             return self._frozen_t is not None
         cutoff = c.t - LAG_STEPS * c.dt
