@@ -66,7 +66,10 @@ def test_a_world_that_simulates_fresh_robots_ignores_a_resumed_time(start_world,
     r2 = robots("r2")
     resume = RobotResume(epoch=1, step=5000, t=1000.0, pose=Pose(x=4.0, y=2.0, theta=0.0), battery_pct=50.0)
     assert r2.register(resume=resume).accepted
-    assert r1.step(None).step < 10  # the world keeps its own time
+    # r2 takes part from its registration, at step 0 or 1 depending on when r1's StepDone got in: it steps
+    # first, so the world never waits on a silent robot (which it would evict only after 10 s).
+    assert r2.step(None).step < 10  # the world keeps its own time
+    assert r1.step(None).step < 10
 
 
 def test_a_resumed_body_moves_off_what_it_would_overlap():
