@@ -32,19 +32,12 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from protocol import keys  # noqa: E402
+from protocol.launch.run import free_port  # noqa: E402
 from protocol.messages import Clock, ClockMode, Pose, RangeScan, RobotState, StepDone, VelocityCommand  # noqa: E402
 from protocol.transport import Envelope, Node, TransportSettings  # noqa: E402
 
 DT = 0.2  # btfleet run's lockstep step
 SCAN = RangeScan(angle_min=-3.14159, angle_increment=6.28318 / 32, range_max=5.0, ranges=[5.0] * 32)
-
-
-def free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def participant(fleet: str, endpoint: str, role: str, pid: str) -> None:
