@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml constraints.txt
 # An editable install leaves our modules uncompiled, and with PYTHONDONTWRITEBYTECODE set (as on the
 # shared machines) every robot process would compile them again at start-up: compile them once.
 bytecode: $(STAMP)
-	$(PY) -m compileall -q -j 0 protocol robot_agent station world_server cli.py
+	$(PY) -m compileall -q -j 0 protocol robot_agent station world_server fleet cli.py
 
 test: $(STAMP) bytecode
 	$(VENV)/bin/ruff check .

@@ -1,26 +1,22 @@
-"""The ``btfleet`` command: wires the packages' commands into one typer app.
-
-Each package keeps its own commands; this module only assembles them, so a
-robot, a station and the world never import each other.
-"""
+"""The ``btfleet`` command: wires the commands of ``fleet.cli`` into one typer app, and nothing else."""
 
 from __future__ import annotations
 
-from typing import Annotated
-
 import typer
 
-from protocol import options
-from protocol.cli import app as protocol_app
-from protocol.dashboard import cli as dashboard_cli
-from protocol.launch import chaos_cli, run_cli
-from protocol.launch import cli as launch_cli
-from robot_agent import cli as robot_cli
-from robot_agent.bt.cli import app as bt_app
-from robot_agent.cid.cli import app as cid_app
-from robot_agent.experiments import cli as experiment_cli
-from station import cli as station_cli
-from world_server import cli as world_cli
+from fleet.cli import chaos as chaos_cli
+from fleet.cli import dashboard as dashboard_cli
+from fleet.cli import experiment as experiment_cli
+from fleet.cli import launch as launch_cli
+from fleet.cli import robot as robot_cli
+from fleet.cli import router as router_cli
+from fleet.cli import run as run_cli
+from fleet.cli import station as station_cli
+from fleet.cli import version as version_cli
+from fleet.cli import world as world_cli
+from fleet.cli.bt import app as bt_app
+from fleet.cli.cid import app as cid_app
+from fleet.cli.protocol import app as protocol_app
 
 app = typer.Typer(
     name="btfleet",
@@ -38,67 +34,11 @@ app.command("station")(station_cli.station)
 app.add_typer(station_cli.tasks_app, name="tasks")
 app.add_typer(station_cli.help_app, name="help")
 app.command("chaos")(chaos_cli.chaos)
-app.command("robot")(robot_cli.robot)
-
-
-def _paper_map():
-    from world_server.grid import to_occupancy_grid
-    from world_server.maps import load_map
-
-    return to_occupancy_grid(load_map("paper"))
-
-
-app.add_typer(experiment_cli.make_app(_paper_map), name="experiment")
-
-
-def _studio_api():
-    from robot_agent.bt.studio.app import make_app
-
-    return make_app()
-
-
-app.command("dashboard")(dashboard_cli.command(mounts={"/studio/api": _studio_api}))
-
-
-@app.command("router")
-def router(
-    listen: options.Listen = None,
-    connect: options.Connect = None,
-    log_level: options.LogLevel = "INFO",
-    log_json: options.LogJson = False,
-    config: Annotated[
-        str | None, typer.Option("--config", help="Zenoh JSON5 configuration (TLS, access control): see deploy/.")
-    ] = None,
-) -> None:
-    """Run a Zenoh router (listens on tcp/127.0.0.1:7447 unless told otherwise)."""
-    from protocol.logs import setup_logging
-    from protocol.router import run_router
-    from protocol.transport import TransportError
-
-    setup_logging("router", log_level, log_json)
-    try:
-        run_router(listen or [], connect or [], config_file=config)
-    except TransportError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from None
-
-
-@app.command("version")
-def version(
-    json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
-) -> None:
-    """Print btfleet's version and protocol schema version."""
-    from importlib.metadata import PackageNotFoundError
-    from importlib.metadata import version as dist_version
-
-    from protocol import SCHEMA_MAJOR, SCHEMA_MINOR
-
-    try:
-        ver = dist_version("btfleet")
-    except PackageNotFoundError:
-        ver = "unknown (not installed)"
-    text = f'{{"btfleet": "{ver}", "protocol": "{SCHEMA_MAJOR}.{SCHEMA_MINOR}"}}'
-    typer.echo(text if json_out else f"btfleet {ver}, protocol {SCHEMA_MAJOR}.{SCHEMA_MINOR}")
+app.command("robot", context_settings=robot_cli.CONTEXT, add_help_option=False)(robot_cli.robot)
+app.add_typer(experiment_cli.make_app(), name="experiment")
+app.command("dashboard")(dashboard_cli.dashboard)
+app.command("router")(router_cli.router)
+app.command("version")(version_cli.version)
 
 
 def main() -> None:

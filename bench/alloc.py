@@ -3,7 +3,7 @@
     PYTHONPATH=$PWD python bench/alloc.py --cells 2x2,3x2,3x3 --out /tmp/alloc [--jobs 2] [--cid-arch default]
 
 Runs each cell (`btfleet run --lockstep --seed S`, synthetic CID unless `--cid-from`), then scores it as
-`btfleet experiment paper` does (robot_agent.experiments.baselines: the fleet's routes in completion order
+`btfleet experiment paper` does (fleet.experiments.baselines: the fleet's routes in completion order
 on static-map path lengths, over the Hungarian / OR-tools optimum). Existing results under --out are
 reused (`--fresh` to run again). Prints one line per cell and the means; the experiment itself is the
 reference, this is for trying allocation changes quickly. The runs use the checkout ``protocol`` is
@@ -18,8 +18,8 @@ import math
 import shutil
 from pathlib import Path
 
-from protocol.launch.experiment import tables
-from protocol.launch.experiment.runs import RunSpec, run_all
+from fleet.experiments import tables
+from fleet.experiments.runs import RunSpec, run_all
 
 
 def _load_map():
@@ -40,7 +40,7 @@ def main() -> None:
     ap.add_argument("--fresh", action="store_true")
     ap.add_argument("--vrp-s", type=float, default=2.0)
     args = ap.parse_args()
-    from robot_agent.experiments import baselines
+    from fleet.experiments import baselines
     from robot_agent.planning import Planner
 
     cells = [tuple(int(x) for x in c.split("x")) for c in args.cells.split(",")]

@@ -74,7 +74,7 @@ def measure_rtt(endpoint: str, n: int) -> list[float]:
     """Round trips of a small message: this process -> router -> echo process -> router -> back."""
     fleet = f"rtt{os.getpid()}"
     echo = subprocess.Popen(
-        [sys.executable, "-m", "tests.peers.echo_peer", fleet, endpoint],
+        [sys.executable, "-m", "tests.protocol.peers.echo_peer", fleet, endpoint],
         cwd=REPO,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,

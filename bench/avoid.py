@@ -1,6 +1,6 @@
 """Cost of the robot's driving step with moving-obstacle avoidance (goal: well under 1 ms on average).
 
-One robot drives (4, 4) -> (20, 4) and back across the hall (tests/robot/maps/hall.toml) in an in-process
+One robot drives (4, 4) -> (20, 4) and back across the hall (tests/robot_agent/maps/hall.toml) in an in-process
 world (real pymunk, real scans, ``--obstacles`` wandering people in the zone on the way), with the real
 ``Driver`` (planner on the world's map, static-map labelling, tracking, velocity-obstacle sampling).
 Only ``Driver.step`` is timed (thread CPU time), not the world, and not the steps that (re)planned.

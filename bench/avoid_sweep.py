@@ -1,9 +1,9 @@
 """End-to-end avoidance sweep: obstacle collisions of one real robot driving 16 m across the hall.
 
-For each seed and obstacle count it starts a real lockstep world (``tests/robot/maps/hall.toml``, the
+For each seed and obstacle count it starts a real lockstep world (``tests/robot_agent/maps/hall.toml``, the
 wandering obstacles in the 3 m x 6 m zone on the way), a real ``btfleet robot`` process and a scripted
 station, awards the robot the drive (4, 4) -> (20, 4) (as
-``tests/robot/test_agent_drive.py::test_avoids_dynamic_obstacles_crossing_its_way``), and records the
+``tests/robot_agent/test_agent_drive.py::test_avoids_dynamic_obstacles_crossing_its_way``), and records the
 robot's obstacle and wall collision counts, the closest gap to an obstacle and the simulated time taken.
 It runs the code of the checkout it lives in, so a copy of another commit measures that commit.
 
@@ -28,8 +28,8 @@ sys.path.insert(0, str(ROOT))
 
 from protocol.transport import TransportSettings, open_session  # noqa: E402
 from tests.conftest import free_port  # noqa: E402
-from tests.robot.helpers import ScriptedStation  # noqa: E402
-from tests.world.client import WorldClient  # noqa: E402
+from tests.robot_agent.helpers import ScriptedStation  # noqa: E402
+from tests.world_server.client import WorldClient  # noqa: E402
 
 HALL = ROOT / "tests" / "robot" / "maps" / "hall.toml"
 

@@ -17,9 +17,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from fleet.dashboard.state import FleetState
 from protocol import keys
 from protocol.codec import decode, encode
-from protocol.dashboard.state import FleetState
 from protocol.keys import Keys
 from protocol.messages import BtBlackboard, BtStatus, NodeStatus, PlannedPath, Point, Pose, RobotState
 from protocol.transport import Envelope

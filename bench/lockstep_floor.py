@@ -31,8 +31,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
+from fleet.run.runner import free_port  # noqa: E402
 from protocol import keys  # noqa: E402
-from protocol.launch.run import free_port  # noqa: E402
 from protocol.messages import Clock, ClockMode, Pose, RangeScan, RobotState, StepDone, VelocityCommand  # noqa: E402
 from protocol.transport import Envelope, Node, TransportSettings  # noqa: E402
 

@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT))
 
 from protocol.transport import TransportSettings, open_session  # noqa: E402
 from tests.conftest import btfleet_cmd, free_port  # noqa: E402
-from tests.robot.helpers import ScriptedStation  # noqa: E402
+from tests.robot_agent.helpers import ScriptedStation  # noqa: E402
 
 
 def top_mappings(pid: int, n: int = 8) -> list[tuple[str, float]]:

@@ -18,7 +18,7 @@ import logging
 import math
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import msgspec
@@ -33,13 +33,13 @@ from protocol.messages import (
     HelpReason,
     PlannedPath,
     Point,
-    Pose,
     RobotInfo,
     RobotRegistration,
     RobotResume,
     StepDone,
 )
 from protocol.transport import Envelope, LivelinessChange, Node, TransportSettings
+from robot_agent.config import RobotConfig
 
 from . import leaves, memory, trees
 from .bidder import Bidder
@@ -49,7 +49,8 @@ from .driver import Driver, DriveStep
 from .executor import Executor
 from .help import HelpSignal
 from .motion import MotionLimits
-from .platform import PlatformError, ZenohWorldPlatform
+from .platforms import PlatformError
+from .platforms.world import ZenohWorldPlatform
 from .recharge import Recharger
 from .robot_cid import RobotCID
 from .transfer import Transfer
@@ -91,48 +92,6 @@ class CruiseSpeed:
 
     def value(self, fallback: float) -> float:
         return max(self.smoothed if self.smoothed is not None else fallback, self.floor)
-
-
-@dataclass
-class RobotConfig:
-    """Everything ``btfleet robot`` can set."""
-
-    fleet: str
-    id: str
-    tree: Path | None = None
-    cid_db: str = ":memory:"
-    cid_arch: str = "default"
-    capabilities: tuple[str, ...] = ()
-    max_v: float = 0.5
-    max_w: float = 1.5
-    max_acc: float = 0.5
-    radius: float = 0.25
-    spawn: Pose | None = None
-    battery_capacity_wh: float | None = None
-    battery_health: float | None = None
-    initial_battery_pct: float | None = None
-    #: How often the CID checks (CanContinue, CanReturn) are re-evaluated, simulated seconds.
-    check_period_s: float = 1.0
-    #: Tasks the robot takes on after the one under way (bidding for them while committed); 0: none.
-    queue_depth: int = 1
-    info_period_s: float = 2.0
-    #: The planned path is sent on every change and again this often (simulated s) for late monitors.
-    plan_period_s: float = 5.0
-    #: Blackboard changes are sent at most this often; every entry again each keyframe (simulated s).
-    blackboard_period_s: float = 0.5
-    blackboard_keyframe_s: float = 10.0
-    #: A RobotState older than this fails Perception.
-    stale_s: float = 2.0
-    #: Wanting to move without getting 0.5 m anywhere for this long means the robot cannot move.
-    stuck_s: float = 30.0
-    retrain_threshold: float = 0.2
-    retrain_min_rows: int = 20
-    retrain_epochs: int = 100
-    seed: int = 0
-    #: A directory the robots of a run share their distance fields through (planning/fields.py).
-    field_cache: str | None = None
-    connect_timeout_s: float = 20.0
-    extra: dict = field(default_factory=dict)
 
 
 class RobotTransport(TransportSettings):

@@ -1,6 +1,6 @@
 """Running one robot process from its options, without typer (``btfleet robot`` and the lean entry point).
 
-``robot_agent.cli.robot`` (typer) and ``robot_agent.__main__`` (argparse, from a stored copy of the
+``fleet.cli.robot.robot`` (typer) and ``robot_agent.__main__`` (argparse, from a stored copy of the
 same options) both end here, so the lean entry point never imports typer or click (about 2.5 MB of a
 robot's resident set). A bad option prints ``error: ...`` and exits with status 2, as typer does.
 """
@@ -94,7 +94,7 @@ def run_robot(
 
     from .agent import RobotAgent, RobotConfig
     from .bt.errors import BTError
-    from .platform import PlatformError
+    from .platforms import PlatformError
 
     config = RobotConfig(
         fleet=fleet,

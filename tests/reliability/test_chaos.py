@@ -6,7 +6,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from protocol.launch.chaos import FaultSpecError, ProcessFault, check, double_holders, parse_spec
+from fleet.chaos.harness import FaultSpecError, ProcessFault, check, double_holders, parse_spec
 
 
 def test_a_fault_spec_parses_into_message_and_process_faults():

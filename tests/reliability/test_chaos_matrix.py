@@ -6,7 +6,6 @@ Each cell is a real ``btfleet chaos`` run (router, world, station and three robo
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 from pathlib import Path
@@ -15,10 +14,6 @@ import pytest
 
 from tests.conftest import btfleet_cmd
 
-pytestmark = pytest.mark.skipif(
-    importlib.util.find_spec("protocol.launch.run") is None or importlib.util.find_spec("robot_agent.agent") is None,
-    reason="needs `btfleet run` and the robot",
-)
 SCENARIO = Path(__file__).parent / "scenarios" / "chaos-ci.toml"
 CELLS = {
     "loss-0": "none",

@@ -21,8 +21,8 @@ from protocol.messages import OccupancyGrid, VelocityCommand, WorldEventKind
 from tests.conftest import btfleet_cmd, wait_for
 from tests.reliability.fuzzer import SPEAKER, Fuzzer, discover, extra, per_key, rss_kb
 from tests.reliability.payloads import bad_payloads, impostors, valid_messages
-from tests.world.client import WorldClient
-from tests.world.conftest import ARENA
+from tests.world_server.client import WorldClient
+from tests.world_server.conftest import ARENA
 
 N = per_key(300)
 #: The inputs go in this many parts; VmRSS after the first half of them must hardly grow by the end.

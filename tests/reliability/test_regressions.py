@@ -43,7 +43,7 @@ def test_a_flood_of_bad_payloads_is_all_counted_but_not_all_logged(caplog):
 def test_the_world_refuses_a_body_it_cannot_simulate(radius, mass, text):
     """Found by the long fuzz run: a registration with radius 1e-200 m gave a body with moment 0.0, and the
     world's next pymunk step failed with an AssertionError that took the world process down."""
-    from tests.world.conftest import ARENA
+    from tests.world_server.conftest import ARENA
     from world_server.bodies import RobotSpec
     from world_server.maps import load_map
     from world_server.world import World

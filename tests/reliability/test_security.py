@@ -4,7 +4,7 @@ Each real process's sockets are read from /proc: clients (the default mode) list
 in peer or router mode without ``--listen`` listens on 127.0.0.1 only (Zenoh's own default would be
 every interface); ``btfleet router`` without ``--listen`` is on tcp/127.0.0.1:7447; ``btfleet dashboard``
 serves 127.0.0.1 and refuses another host without ``--allow-remote`` and a token. The TLS and
-access-control checks of ``deploy/zenoh-router.json5`` live in tests/launch/test_router_config.py.
+access-control checks of ``deploy/zenoh-router.json5`` live in tests/fleet/launch/test_router_config.py.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import pytest
 from protocol.transport import LOOPBACK_LISTEN, TransportSettings
 from tests.conftest import btfleet_cmd, wait_for
 from tests.reliability.sockets import listening, not_loopback, port_free
-from tests.world.conftest import ARENA
+from tests.world_server.conftest import ARENA
 
 
 def test_peer_and_router_sessions_default_to_loopback():

@@ -1,0 +1,109 @@
+"""``btfleet chaos``: run a scenario with injected faults and check the invariants (see fleet/chaos/harness.py).
+
+One run by default. ``--soak MINUTES`` runs again and again, with seeds S, S+1, ..., for that many
+minutes of wall time, and sums the figures. The last line printed is JSON.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+
+def chaos(
+    scenario: Annotated[
+        Path | None, typer.Argument(help="Scenario TOML (as for `btfleet run`); without it the embedded default.")
+    ] = None,
+    faults: Annotated[
+        str,
+        typer.Option(
+            "--faults",
+            help="Fault spec, e.g. 'loss=0.2; kill-robot@30; hang-robot@20:5; kill-station@40:1' "
+            "(docs/reliability.md).",
+        ),
+    ] = "none",
+    seed: Annotated[int | None, typer.Option("--seed", help="Seed of the scenario and of the fault schedule.")] = None,
+    results_dir: Annotated[
+        Path | None, typer.Option("--results", help="Results directory (default runs/chaos-<time>).")
+    ] = None,
+    soak: Annotated[
+        float, typer.Option("--soak", help="Keep running (seed, seed+1, ...) for this many wall minutes.")
+    ] = 0.0,
+    sim_time_limit: Annotated[
+        float | None, typer.Option("--sim-time-limit", help="Stop each run after this many simulated seconds.")
+    ] = None,
+) -> None:
+    """Run a fleet with faults from a seeded schedule; print whether every invariant held."""
+    from fleet.chaos.harness import FaultSpecError, parse_spec, run_once
+    from fleet.run.scenario import ScenarioError, load, with_overrides
+
+    try:
+        plan = parse_spec(faults)
+        base = with_overrides(load(scenario), seed=seed, sim_time_limit_s=sim_time_limit)
+    except (FaultSpecError, ScenarioError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    if not 0 <= soak <= 24 * 60:
+        typer.echo(f"error: --soak {soak:g}: give 0..1440 minutes", err=True)
+        raise typer.Exit(2)
+    out = (results_dir or Path("runs") / f"chaos-{time.strftime('%Y%m%d-%H%M%S')}").resolve()
+    if out.exists() and any(out.iterdir()):
+        typer.echo(f"error: --results {out}: the directory is not empty", err=True)
+        raise typer.Exit(2)
+
+    def say(text: str) -> None:
+        typer.echo(text)
+
+    say(f"chaos: {base.name}, seed {base.seed}, faults: {plan}")
+    deadline = time.monotonic() + soak * 60
+    runs = []
+    while True:
+        sc = with_overrides(base, seed=base.seed + len(runs))
+        result = run_once(sc, out / f"seed-{sc.seed}" if soak else out, plan, on_line=say)
+        runs.append(result)
+        say(result["report"])
+        if not soak or time.monotonic() >= deadline:
+            break
+    figures = _figures(runs, plan, soak)
+    if soak:
+        (out / "soak.json").write_text(json.dumps(figures, indent=2) + "\n")
+        say(
+            f"soak: {figures['runs']} run(s), {figures['tasks_completed']}/{figures['tasks']} tasks completed, "
+            f"{figures['faults_injected']} fault(s) injected, every invariant held in "
+            f"{figures['runs_all_held']}/{figures['runs']} run(s)"
+        )
+    say(json.dumps(figures))
+    sys.stdout.flush()
+    raise typer.Exit(0 if all(r["held"] for r in runs) else 1)
+
+
+def _figures(runs: list[dict], plan, soak: float) -> dict:
+    injected: dict[str, int] = {}
+    for r in runs:
+        for f in r["injected"]:
+            injected[f["fault"]] = injected.get(f["fault"], 0) + 1
+    broken: dict[str, int] = {}
+    for r in runs:
+        for i in r["invariants"]:
+            if not i["held"]:
+                broken[i["name"]] = broken.get(i["name"], 0) + 1
+    return {
+        "faults": str(plan),
+        "soak_minutes": soak,
+        "runs": len(runs),
+        "seeds": [r["seed"] for r in runs],
+        "tasks": sum(r["tasks"].get("total", 0) for r in runs),
+        "tasks_completed": sum(r["tasks"].get("completed", 0) for r in runs),
+        "tasks_failed": sum(r["tasks"].get("failed", 0) for r in runs),
+        "sim_time_s": round(sum(r["sim_time_s"] or 0 for r in runs), 1),
+        "wall_s": round(sum(r["wall_s"] or 0 for r in runs), 1),
+        "faults_injected": sum(n for kind, n in injected.items() if kind not in ("resumed", "restarted")),
+        "injected_by_kind": injected,
+        "runs_all_held": sum(1 for r in runs if r["held"]),
+        "broken": broken,
+    }

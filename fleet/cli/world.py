@@ -1,0 +1,82 @@
+"""``btfleet world``: run the pymunk world server for one fleet."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from fleet.cli import options
+
+
+def world(
+    fleet: options.Fleet = "default",
+    map_: Annotated[
+        str, typer.Option("--map", help="Built-in map name (paper), a ROS map .yaml or a native .toml map.")
+    ] = "paper",
+    seed: Annotated[int, typer.Option("--seed", help="Seed of every random choice (obstacles, spawns).")] = 0,
+    speed: Annotated[
+        float | None, typer.Option("--speed", help="Free-running: simulated seconds per wall second (default 1).")
+    ] = None,
+    lockstep: Annotated[
+        bool, typer.Option("--lockstep", help="Advance a step only when every participant sent StepDone.")
+    ] = False,
+    dt: Annotated[
+        float | None, typer.Option("--dt", help="Simulated seconds per step (default: the map's world.dt, 0.05).")
+    ] = None,
+    obstacles: Annotated[
+        int | None, typer.Option("--obstacles", help="Number of dynamic obstacles (default: the map's zones).")
+    ] = None,
+    expect: Annotated[
+        int, typer.Option("--expect", help="Lockstep: hold step 0 until this many participants joined.")
+    ] = 0,
+    lockstep_timeout: Annotated[
+        float | None,
+        typer.Option(
+            "--lockstep-timeout",
+            help="Lockstep: wall seconds of silence before a participant is evicted (default: the map's, 10).",
+        ),
+    ] = None,
+    max_steps: Annotated[int, typer.Option("--max-steps", help="Stop after this many steps (0: never).")] = 0,
+    duration: Annotated[float, typer.Option("--duration", help="Stop at this simulated time (0: never).")] = 0.0,
+    connect: options.Connect = None,
+    listen: options.Listen = None,
+    mode: options.Mode = None,
+    log_level: options.LogLevel = "INFO",
+    log_json: options.LogJson = False,
+) -> None:
+    """Run the world: serve the map and registrations, take velocity commands, publish states and the clock."""
+    import dataclasses
+    import math
+
+    from protocol.logs import setup_logging
+    from world_server.maps import MapError, load_map
+    from world_server.params import ParamError
+    from world_server.server import ServerOptions, serve
+    from world_server.world import World
+
+    setup_logging("world", log_level, log_json)
+    if lockstep and speed is not None:
+        raise typer.BadParameter("choose --speed (free-running) or --lockstep, not both", param_hint="--speed")
+    if speed is not None and not (math.isfinite(speed) and 0 < speed <= 1e6):
+        raise typer.BadParameter(f"{speed} is not in (0, 1e6]", param_hint="--speed")
+    if dt is not None and not (math.isfinite(dt) and 0 < dt <= 10):
+        raise typer.BadParameter(f"{dt} is not in (0, 10] seconds", param_hint="--dt")
+    if lockstep_timeout is not None and not (math.isfinite(lockstep_timeout) and 0 < lockstep_timeout <= 86400):
+        raise typer.BadParameter(f"{lockstep_timeout} is not in (0, 86400] seconds", param_hint="--lockstep-timeout")
+    if obstacles is not None and not 0 <= obstacles <= 10000:
+        raise typer.BadParameter(f"{obstacles} is not in 0..10000", param_hint="--obstacles")
+    try:
+        wmap = load_map(map_)
+    except (MapError, ParamError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    params = wmap.params
+    if dt is not None:
+        params = dataclasses.replace(params, world=dataclasses.replace(params.world, dt=dt))
+    if lockstep_timeout is not None:
+        params = dataclasses.replace(params, world=dataclasses.replace(params.world, lockstep_timeout=lockstep_timeout))
+    world_ = World(wmap, seed=seed, params=params, obstacles=obstacles)
+    settings = options.transport_settings(connect, listen, mode)
+    opts = ServerOptions(lockstep=lockstep, speed=speed or 1.0, expect=expect, max_steps=max_steps, duration=duration)
+    serve(world_, settings, fleet, opts)

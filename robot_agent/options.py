@@ -1,0 +1,101 @@
+"""The options of a robot process (``btfleet robot`` and ``python -m robot_agent``), in one table.
+
+The robot has one command line, parsed with argparse so that a robot process never imports typer or
+click (about 12 MB of resident memory each). ``btfleet robot`` hands its arguments here unchanged.
+Defaults come from ``RobotConfig``; a bad value exits with status 2 and a one-line message naming the
+option, as every other ``btfleet`` command does.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+from robot_agent.config import RobotConfig
+
+_D = RobotConfig(fleet="default", id="")
+
+
+def _ranged(kind, lo=None, hi=None, flag=""):
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a valid {kind.__name__}") from None
+        if (lo is not None and value < lo) or (hi is not None and value > hi):
+            if lo is not None and hi is not None:
+                bounds = f"in the range {lo}..{hi}"
+            else:
+                bounds = f"at least {lo}" if lo is not None else f"at most {hi}"
+            raise argparse.ArgumentTypeError(f"{flag} {value} is not {bounds}")
+        return value
+
+    return parse
+
+
+#: (flags, dest, type or "bool"/"list", default, help, (min, max), environment variable)
+OPTIONS: list[tuple] = [
+    ("--id", "id_", str, None, "Robot id, e.g. r1.", None, None),
+    ("--tree", "tree", Path, None, "BehaviorTree.CPP v4 XML (default: the shipped tree).", None, None),
+    ("--cid-db", "cid_db", str, None, "CID SQLite file (default ./robot-<id>.cid.db).", None, None),
+    ("--cid-arch", "cid_arch", str, _D.cid_arch, "CID network: default or paper (4-20-20-2 linear).", None, None),
+    ("--capabilities", "capabilities", str, "", "Comma-separated capabilities, e.g. lift,handover.", None, None),
+    ("--max-v", "max_v", float, _D.max_v, "Top speed, m/s.", (0.01, 10), None),
+    ("--max-w", "max_w", float, _D.max_w, "Top turn rate, rad/s.", (0.01, 20), None),
+    ("--radius", "radius", float, _D.radius, "Body radius, m.", (0.01, 5), None),
+    ("--spawn", "spawn", str, None, "Where to appear: X,Y[,THETA] (default: the world picks).", None, None),
+    ("--battery-pct", "battery_pct", float, None, "Initial charge, % (scenarios).", (0, 100), None),
+    ("--battery-wh", "battery_wh", float, None, "Battery capacity, Wh (scenarios).", (0.001, None), None),
+    ("--battery-health", "battery_health", float, None, "Usable share of the capacity.", (0.01, 1), None),
+    ("--retrain-min-rows", "retrain_min_rows", int, _D.retrain_min_rows, "Fewest CID rows worth a retraining.",
+     (1, None), None),
+    ("--retrain-epochs", "retrain_epochs", int, _D.retrain_epochs, "Most epochs per retraining.", (1, None), None),
+    ("--check-period", "check_period", float, _D.check_period_s, "CanContinue/CanReturn refresh, sim s.",
+     (0, None), None),
+    ("--queue-depth", "queue_depth", int, _D.queue_depth, "Tasks to queue after the one under way (0 or 1).",
+     (0, 1), None),
+    ("--stuck-after", "stuck_s", float, _D.stuck_s, "No 0.5 m of progress for this long: call help.", (1, None),
+     None),
+    ("--seed", "seed", int, _D.seed, "Random seed of the robot's random choices (CID training).", None, None),
+    ("--field-cache", "field_cache", str, None,
+     "Directory the robots of a run share planning distance fields through (btfleet run sets one).", None,
+     "BTFLEET_FIELD_CACHE"),
+    ("--lease-ms", "lease_ms", int, None, "Zenoh transport lease (ms).", None, None),
+    ("--fleet", "fleet", str, "default", "Fleet namespace: keys live under btfleet/<fleet>/.", None, "BTFLEET_FLEET"),
+    ("--connect", "connect", "list", None,
+     "Zenoh endpoint to connect to (repeatable); default tcp/127.0.0.1:7447.", None, None),
+    ("--listen", "listen", "list", None, "Zenoh endpoint to listen on (repeatable).", None, None),
+    ("--mode", "mode", str, None, "Zenoh mode: client (default), peer or router.", None, None),
+    ("--log-level", "log_level", str, "INFO", "DEBUG, INFO, WARNING or ERROR.", None, "BTFLEET_LOG_LEVEL"),
+    ("--log-json", "log_json", "bool", False, "Log one JSON object per line.", None, None),
+]  # fmt: skip
+
+
+def parser(env: dict[str, str] | None = None) -> argparse.ArgumentParser:
+    """The robot's argument parser; environment variables give the defaults they name."""
+    env = os.environ if env is None else env
+    ap = argparse.ArgumentParser(
+        prog="btfleet robot",
+        description="Run a robot: its behavior tree, CID bids, task execution, transfers, help calls and recharging.",
+    )
+    for flag, dest, kind, default, text, bounds, envvar in OPTIONS:
+        if envvar and env.get(envvar):
+            default = env[envvar]
+        kw: dict = {"dest": dest, "help": text.replace("%", "%%"), "default": default}
+        if dest == "id_":
+            kw["required"] = True
+        if kind == "bool":
+            ap.add_argument(flag, action=argparse.BooleanOptionalAction, **kw)
+            continue
+        kw["metavar"] = flag[2:].upper().replace("-", "_")
+        if kind == "list":
+            ap.add_argument(flag, action="append", type=str, **kw)
+        elif kind in (int, float):
+            lo, hi = bounds or (None, None)
+            ap.add_argument(flag, type=_ranged(kind, lo, hi, flag), **kw)
+        else:
+            if kind is Path and default is not None:
+                kw["default"] = Path(default)
+            ap.add_argument(flag, type=kind, **kw)
+    return ap
