@@ -21,6 +21,11 @@ waits for, and a participant acts on the last clock of the step before the
 current one. The world republishes a step's clock when a robot registers during
 it, and always publishes all of step k's clocks before ``Clock(k + 1)``, so the
 last one of the step before is the same in every run.
+
+A participant's side of the handshake is ``Participant``: it owns the last step it finished, reports
+``StepDone`` once that step's outputs are published, confirms a step again when the world re-sends its
+clock, and sends a Keep-alive (the last ``StepDone`` again) while a step runs long. Robots, stations and
+the runner all speak through it.
 """
 
 from __future__ import annotations
@@ -29,9 +34,12 @@ import heapq
 import itertools
 import logging
 import math
-from typing import Any
+import time
+from collections.abc import Callable
+from typing import Any, Protocol
 
-from .messages import Clock
+from . import keys
+from .messages import Clock, StepDone
 
 log = logging.getLogger("btfleet.lockstep")
 
@@ -41,6 +49,60 @@ LAG_STEPS = 2
 #: it finished, again. The world evicts a participant it has not heard from for its lockstep_timeout
 #: (10 s), and 50 robots bidding for 40 tasks in one step on two cores take longer than that.
 KEEPALIVE_S = 2.0
+
+
+class Publisher(Protocol):
+    """What a participant needs of its node: publishing on a topic (``protocol.transport.Node``)."""
+
+    def publish(self, topic: keys.Topic, msg: Any) -> None: ...
+
+
+class Participant:
+    """One lockstep participant's ``StepDone`` reports: done, confirmed again, and Keep-alives.
+
+    ``done_step`` is the last step finished (-1 before the first). Only wall time decides when a
+    Keep-alive goes out; the world merely notes that it heard from the participant, and no decision
+    reads it, so runs stay reproducible. ``wall`` is the wall clock (``time.monotonic``; tests pass
+    their own).
+    """
+
+    def __init__(self, node: Publisher, participant: str, role: str,
+                 wall: Callable[[], float] = time.monotonic) -> None:  # fmt: skip
+        self.node = node
+        self.participant = participant
+        self.role = role
+        self.wall = wall
+        self.done_step = -1
+        #: Whether the last step was done in lockstep: a free-running participant reports nothing.
+        self.lockstep = False
+        #: wall() of the last StepDone sent (a report, a confirmation or a Keep-alive).
+        self.sent_at = -math.inf
+
+    def fresh(self, step: int) -> bool:
+        """A step not finished yet (a clock for it is not a repeat)."""
+        return step > self.done_step
+
+    def done(self, step: int, lockstep: bool = True) -> None:
+        """``step`` is finished and its outputs are published: report it (in lockstep only)."""
+        self.done_step, self.lockstep = step, lockstep
+        if lockstep:
+            self._send(step)
+
+    def confirm(self, step: int) -> None:
+        """The world re-sent the clock of a finished step while it waits for someone: say so again."""
+        self._send(step)
+
+    def keep_alive(self) -> bool:
+        """Between the parts of a long step: at most every ``KEEPALIVE_S`` wall seconds, send the StepDone
+        of the last finished step again. Returns whether one was sent."""
+        if not self.lockstep or self.done_step < 0 or self.wall() - self.sent_at < KEEPALIVE_S:
+            return False
+        self._send(self.done_step)
+        return True
+
+    def _send(self, step: int) -> None:
+        self.node.publish(keys.STEP_DONE, StepDone(participant=self.participant, role=self.role, step=step))
+        self.sent_at = self.wall()
 
 
 def stamp_of(msg: Any) -> float:

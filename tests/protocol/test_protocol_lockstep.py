@@ -3,9 +3,11 @@ steps that do not depend on when the network delivered their liveliness tokens."
 
 from __future__ import annotations
 
-from protocol.lockstep import Roster, StepGate
-from protocol.messages import Bid, BidKind, Clock, ClockMode, Pose
+from protocol import keys
+from protocol.lockstep import KEEPALIVE_S, Participant, Roster, StepGate
+from protocol.messages import Bid, BidKind, Clock, ClockMode, Pose, StepDone
 from protocol.transport import Envelope
+from tests.conftest import wait_for
 
 
 def _clock(step: int, robots: list[str], epoch: int = 1) -> Clock:
@@ -80,3 +82,46 @@ def test_free_running_joins_follow_liveliness_and_a_lost_robot_can_join_again():
     roster.liveliness("r1", False)
     roster.liveliness("r1", True)
     assert roster.joined(lockstep=False) == ["r1"]
+
+
+class _Wall:
+    """A wall clock the test moves by hand."""
+
+    def __init__(self) -> None:
+        self.now = 100.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def _step_dones(node) -> list[int]:
+    out = []
+    for e in node.inbox.drain():
+        if isinstance(e, Envelope) and isinstance(e.msg, StepDone):
+            assert (e.msg.participant, e.msg.role, e.parts.speaker) == ("r1", "robot", "r1")
+            out.append(e.msg.step)
+    return out
+
+
+def test_participant_reports_confirms_and_keeps_alive_over_a_real_router(make_node):
+    world, robot = make_node("world", "main"), make_node("robot", "r1")
+    world.subscribe(world.keys.any_speaker(keys.STEP_DONE))
+    wall = _Wall()
+    p = Participant(robot, "r1", "robot", wall=wall)
+    assert p.fresh(0) and not p.keep_alive()  # nothing finished yet: nothing to keep alive
+    wait_for(lambda: (p.confirm(0), _step_dones(world))[1], what="the router to carry StepDone")
+    p.done(0, lockstep=False)  # free-running: recorded, not reported, and no Keep-alives
+    wall.now += 10
+    assert not p.fresh(0) and p.fresh(1) and not p.keep_alive()
+    p.done(1)
+    assert not p.keep_alive()  # just reported
+    wall.now += KEEPALIVE_S - 0.01
+    assert not p.keep_alive()
+    wall.now += 0.02
+    assert p.keep_alive() and not p.keep_alive()  # one per KEEPALIVE_S
+    p.confirm(1)  # the world re-sent step 1's clock
+    p.done(2)
+    got: list[int] = []
+    wait_for(lambda: got.extend(_step_dones(world)) or got[-1:] == [2], what="step 2's StepDone")
+    # done, Keep-alive, confirmation, done; nothing for the free-running step (late copies of the warm-up aside)
+    assert [s for s in got if s != 0] == [1, 1, 1, 2] and p.done_step == 2
