@@ -29,7 +29,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from fleet.experiments import baselines  # noqa: E402
-from fleet.launch import generate, scenario  # noqa: E402
+from fleet.run import generate, scenario  # noqa: E402
 from robot_agent.planning import Planner  # noqa: E402
 from world_server.grid import to_occupancy_grid  # noqa: E402
 from world_server.maps import load_map  # noqa: E402

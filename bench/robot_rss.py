@@ -47,10 +47,10 @@ def top_mappings(pid: int, n: int = 8) -> list[tuple[str, float]]:
 
 
 def robot_cmd(*args: str) -> list[str]:
-    """The robot's command line as ``btfleet run`` starts it (the lean entry point, or ``btfleet robot``)."""
+    """The robot's command line as ``btfleet run`` starts it (``python -m robot_agent``, or ``btfleet robot``)."""
     if os.environ.get("BTFLEET_RSS_FULL_CLI"):
         return btfleet_cmd("robot", *args)
-    return [sys.executable, str(ROOT / "robot_agent" / "__main__.py"), "robot", *args]
+    return [sys.executable, "-m", "robot_agent", *args]
 
 
 def mem(pid: int) -> dict:

@@ -10,12 +10,12 @@ import sys
 
 
 def main(argv: list[str] | None = None) -> None:
-    from robot_agent.options import parser
+    from robot_agent.options import parse
 
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["robot"]:  # ``python -m robot_agent robot --id r1``: the argv shape of ``btfleet robot``
         argv = argv[1:]
-    args = parser().parse_args(argv)
+    args = parse(argv)
 
     from robot_agent.entry import run_robot
 

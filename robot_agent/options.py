@@ -99,3 +99,20 @@ def parser(env: dict[str, str] | None = None) -> argparse.ArgumentParser:
                 kw["default"] = Path(default)
             ap.add_argument(flag, type=kind, **kw)
     return ap
+
+
+_TAKES_VALUE = {flag for flag, _, kind, *_ in OPTIONS if kind != "bool"}
+
+
+def parse(argv: list[str], env: dict[str, str] | None = None) -> argparse.Namespace:
+    """Parse a robot's arguments. ``--spawn -3.5,2`` is a value, though argparse would take it for a flag."""
+    joined: list[str] = []
+    i = 0
+    while i < len(argv):
+        if argv[i] in _TAKES_VALUE and i + 1 < len(argv) and argv[i + 1].startswith("-") and argv[i + 1][1:2].isdigit():
+            joined.append(f"{argv[i]}={argv[i + 1]}")
+            i += 2
+            continue
+        joined.append(argv[i])
+        i += 1
+    return parser(env).parse_args(joined)

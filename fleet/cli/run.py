@@ -40,7 +40,7 @@ def run(
     dashboard_port: Annotated[int, typer.Option("--dashboard-port", help="Its port on 127.0.0.1 (0: any).")] = 8080,
 ) -> None:
     """Run a scenario: router, world, stations and robots as OS processes; results in a directory."""
-    from fleet.launch import progress as progress_mod
+    from fleet.run import progress as progress_mod
     from fleet.run.runner import Runner
     from fleet.run.scenario import ScenarioError, load, with_overrides
 

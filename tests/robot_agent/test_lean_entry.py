@@ -10,7 +10,7 @@ import pytest
 
 from fleet.run.runner import _lean_robot
 from robot_agent.config import RobotConfig
-from robot_agent.options import parser
+from robot_agent.options import parse, parser
 from tests.conftest import REPO, btfleet_cmd
 
 
@@ -27,6 +27,11 @@ def test_options_parse_with_config_defaults():
     assert (plain.max_w, plain.radius, plain.queue_depth, plain.check_period, plain.retrain_epochs) == (
         defaults.max_w, defaults.radius, defaults.queue_depth, defaults.check_period_s, defaults.retrain_epochs
     )  # fmt: skip
+
+
+def test_negative_coordinates_are_values_not_flags():
+    args = parse(["--id", "r1", "--spawn", "-3.5,-2", "--battery-pct", "40"], {})
+    assert args.spawn == "-3.5,-2" and args.battery_pct == 40.0
 
 
 def test_environment_variables_give_defaults():

@@ -46,7 +46,7 @@ after = ["robot@r2"]
     names = [p.name for p in plan.processes]
     assert names == ["router", "robot@r1", "robot@r2", "watcher@1", "watcher@2"]
     router, r1, r2, w1, _ = plan.processes
-    assert router.argv[:2] == [sys.executable, str(REPO / "cli.py")] and router.argv[2:4] == ["router", "--listen"]
+    assert router.argv[:3] == [sys.executable, "-m", "cli"] and router.argv[3:5] == ["router", "--listen"]
     assert r1.argv == [sys.executable, "-c", "print('r1 of demo')"]
     assert r1.env["ME"] == "robot@r1" and r1.env["SHARED"] == "1" and r1.env["BTFLEET_FLEET"] == "demo"
     assert r1.env["BTFLEET_CONNECT"] == "tcp/127.0.0.1:7501"
