@@ -136,6 +136,7 @@ def _pid_of(runner_pid: int, robot: str) -> int:
             cmd = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
         except OSError:
             continue
-        if (b"robot" in cmd or b"robot_agent" in cmd) and b"--id" in cmd and cmd[cmd.index(b"--id") + 1] == robot.encode():
+        is_robot = b"robot" in cmd or b"robot_agent" in cmd
+        if is_robot and b"--id" in cmd and cmd[cmd.index(b"--id") + 1] == robot.encode():
             return pid
     raise AssertionError(f"no process for robot {robot}")
