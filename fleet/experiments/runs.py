@@ -12,8 +12,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-REPO = Path(__file__).resolve().parents[3]
-
 
 @dataclass(frozen=True)
 class RunSpec:
@@ -34,7 +32,7 @@ class RunSpec:
         return f"{self.config} NR={self.robots} NT={self.tasks_per_robot}"
 
     def argv(self) -> list[str]:
-        cmd = [sys.executable, str(REPO / "cli.py"), "run", "--robots", str(self.robots)]
+        cmd = [sys.executable, "-m", "cli", "run", "--robots", str(self.robots)]
         cmd += ["--tasks-per-robot", str(self.tasks_per_robot), "--seed", str(self.seed), "--lockstep"]
         cmd += ["--cid-arch", self.cid_arch, "--results", str(self.results), "--progress", "plain"]
         cmd += ["--sim-time-limit", str(self.sim_time_limit_s)]

@@ -21,7 +21,7 @@ from fleet.launch.rundir import RunDir
 from fleet.launch.spec import Plan
 from fleet.launch.supervisor import Supervisor
 
-#: Where ``protocol`` lives, so a bare interpreter can import it (no install needed).
+#: Where the ``fleet`` package lives, so a bare interpreter can import it (no install needed).
 _ROOT = str(Path(__file__).resolve().parents[2])
 _BOOT = "import sys; sys.path.insert(0, sys.argv[1]); from fleet.launch.daemon import main; sys.exit(main(sys.argv[2]))"
 
