@@ -33,12 +33,9 @@ def _pose(text: str | None):
     from protocol.messages import Pose
 
     try:
-        parts = [float(v) for v in text.split(",")]
-        if len(parts) not in (2, 3):
-            raise ValueError
-        return Pose(x=parts[0], y=parts[1], theta=parts[2] if len(parts) == 3 else 0.0)
-    except ValueError:
-        _fail(f"--spawn {text!r} is not X,Y[,THETA] in metres/radians")
+        return Pose.parse(text, "--spawn")
+    except ValueError as exc:
+        _fail(str(exc))
 
 
 def run_robot(

@@ -42,11 +42,31 @@ class Message(msgspec.Struct, kw_only=True, forbid_unknown_fields=False):
     version: Annotated[int, msgspec.Meta(ge=1, le=1000)] = SCHEMA_MAJOR
 
 
+def _parse(cls: type, text: str, names: tuple[str, ...], required: int, what: str, form: str):
+    """``text`` as comma-separated numbers for ``names`` (the first ``required`` of them needed), checked
+    against ``cls``'s field limits; a ValueError naming ``what`` otherwise."""
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if not required <= len(values) <= len(names):
+        raise ValueError(f"{what} {text!r} is not {form}")
+    try:
+        return msgspec.convert(dict(zip(names, values, strict=False)), cls)
+    except msgspec.ValidationError:
+        raise ValueError(f"{what} {text}: coordinates must be finite, within ±1e6 m") from None
+
+
 class Point(msgspec.Struct, kw_only=True):
     """A position on the map, in metres from the map origin."""
 
     x: Metres
     y: Metres
+
+    @classmethod
+    def parse(cls, text: str, what: str = "point") -> Point:
+        """``"3.5,-2"`` -> Point, the one parser of every command line's X,Y; a ValueError naming ``what``."""
+        return _parse(cls, text, ("x", "y"), 2, what, "X,Y in metres (e.g. 3.5,-2)")
 
 
 class Pose(msgspec.Struct, kw_only=True):
@@ -55,6 +75,12 @@ class Pose(msgspec.Struct, kw_only=True):
     x: Metres
     y: Metres
     theta: Annotated[float, msgspec.Meta(ge=-1e3, le=1e3)] = 0.0
+
+    @classmethod
+    def parse(cls, text: str, what: str = "pose") -> Pose:
+        """``"3,4"`` or ``"3,4,1.57"`` -> Pose, the one parser of every command line's X,Y[,THETA]; a
+        ValueError naming ``what``."""
+        return _parse(cls, text, ("x", "y", "theta"), 2, what, "X,Y[,THETA] in metres/radians")
 
 
 class Twist(msgspec.Struct, kw_only=True):
