@@ -200,6 +200,11 @@ class Inbox:
             self._queue.append((key, LivelinessChange(key, parts[2], parts[3], alive), None))
             self._wakeup.set()
 
+    def put(self, item: Any) -> None:
+        """An item another vocabulary received (a ROS 2 sample): it keeps its place in arrival order."""
+        self._queue.append(("", item, None))
+        self._wakeup.set()
+
     # The main loop calls these -----------------------------------------------
     def wait(self, timeout: float | None = None) -> bool:
         """Block until something arrives (or ``timeout`` seconds pass)."""
@@ -216,7 +221,7 @@ class Inbox:
         out: list[Envelope | LivelinessChange] = []
         while self._queue and (limit is None or len(out) < limit):
             key, payload, query = self._queue.popleft()
-            if isinstance(payload, LivelinessChange):
+            if not isinstance(payload, bytes):  # a LivelinessChange, or an item given to ``put``
                 out.append(payload)
                 continue
             self.received += 1
