@@ -43,6 +43,7 @@ from protocol.messages import (
     WorldMetrics,
     WorldSnapshot,
 )
+from protocol.ros2.names import RosSample
 from protocol.transport import Envelope, LivelinessChange, Node, TransportSettings
 
 from .bodies import RobotSpec
@@ -67,6 +68,9 @@ class ServerOptions:
     #: This process's incarnation (``Clock.epoch``); 0 takes the wall clock in microseconds, so a
     #: restarted world has a higher one. It identifies the process and is never a decision input.
     epoch: int = 0
+    #: Also speak ROS 2 over rmw_zenoh in this ROS domain (``world_server.ros2``).
+    ros2: bool = False
+    ros_domain: int = 0
 
 
 class WorldServer:
@@ -92,6 +96,7 @@ class WorldServer:
         #: Wall time the world took over a restarted fleet's time (docs/reliability.md, "World restart").
         self._resumed_at: float | None = None
         self._alive_robots: set[str] = set()
+        self.ros2 = None
 
     # Zenoh set-up ------------------------------------------------------------------------------------------------
     def open(self) -> None:
@@ -112,8 +117,16 @@ class WorldServer:
         node.watch_liveliness("robot")
         node.watch_liveliness("station")
         node.declare_alive()
+        if self.options.ros2:
+            from .ros2 import WorldRos2  # rosbags only in a world that speaks ROS 2
+
+            period = self.world.params.world.state_period or self.world.dt
+            self.ros2 = WorldRos2(node.session, self.options.ros_domain, inbox.put, self._maps[True], time.time_ns(),
+                                  period)  # fmt: skip
 
     def close(self) -> None:
+        if self.ros2 is not None:
+            self.ros2.close()
         for item in self._declared:
             try:
                 item.undeclare()
@@ -193,11 +206,16 @@ class WorldServer:
         if t >= self._next_state_t - 1e-9:
             columns = self._columns()
             for robot in world.robots:
-                self.node.publish(keys.ROBOT_STATE, self.robot_state(robot.index, columns), subject=robot.spec.id)
+                state = self.robot_state(robot.index, columns)
+                self.node.publish(keys.ROBOT_STATE, state, subject=robot.spec.id)
+                if self.ros2 is not None:
+                    self.ros2.publish_state(state)
             self._next_state_t = t + p.state_period
         if t >= self._next_snapshot_t - 1e-9:
             self.node.publish(keys.SNAPSHOT, self.snapshot())
             self._next_snapshot_t = t + p.snapshot_period
+        if self.ros2 is not None:
+            self.ros2.publish_clock(t)
         self._publish_clock()
 
     def _publish_clock(self) -> None:
@@ -299,6 +317,8 @@ class WorldServer:
         for item in items:
             if isinstance(item, LivelinessChange):
                 self._liveliness(item)
+            elif isinstance(item, RosSample):
+                self._ros_command(item)
             elif item.query is not None:
                 self._query(item)
             elif item.parts.topic is keys.CMD_VEL:
@@ -331,6 +351,19 @@ class WorldServer:
             return
         self.commands[msg.robot] += 1
         self.world.by_id[msg.robot].last_seq = msg.seq
+
+    def _ros_command(self, sample: RosSample) -> None:
+        """A ROS 2 cmd_vel: refused like a btfleet command when it is of the wrong type, malformed or out of range."""
+        try:
+            robot, v, w = self.ros2.command(sample)
+        except ValueError as exc:  # RosInputError
+            self._reject(sample.tag, f"ros2 {getattr(exc, 'kind', 'input')}", f"ROS 2 cmd_vel: {exc}")
+            return
+        kind, reason = self.world.command(robot, v, w)
+        if kind:
+            self._reject(robot, kind, reason)
+            return
+        self.commands[robot] += 1
 
     def _step_done(self, env: Envelope) -> None:
         if self.lockstep is None:
@@ -390,6 +423,8 @@ class WorldServer:
             log.info("registered %s at (%.2f, %.2f)%s", msg.robot, *world.pose[robot.index, :2],
                      " (again, after a world restart)" if resume else "")  # fmt: skip
             self._event(WorldEventKind.REGISTERED, msg.robot, detail=f"radius {msg.radius_m:g} m, max_v {msg.max_v:g}")
+            if self.ros2 is not None:
+                self.ros2.add_robot(msg.robot)
         if self.lockstep is not None and self.lockstep.join("robot", msg.robot, *self._now()):
             self.node.publish(keys.ROBOT_STATE, self.robot_state(robot.index), subject=msg.robot)
             self._publish_clock()
