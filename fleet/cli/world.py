@@ -39,6 +39,10 @@ def world(
     ] = None,
     max_steps: Annotated[int, typer.Option("--max-steps", help="Stop after this many steps (0: never).")] = 0,
     duration: Annotated[float, typer.Option("--duration", help="Stop at this simulated time (0: never).")] = 0.0,
+    ros2: Annotated[
+        bool, typer.Option("--ros2", help="Also speak ROS 2 (rmw_zenoh): each robot under /<id>/, /map latched.")
+    ] = False,
+    ros_domain: Annotated[int, typer.Option("--ros-domain", envvar="ROS_DOMAIN_ID", help="ROS domain id, 0..232.")] = 0,
     connect: options.Connect = None,
     listen: options.Listen = None,
     mode: options.Mode = None,
@@ -47,6 +51,7 @@ def world(
 ) -> None:
     """Run the world: serve the map and registrations, take velocity commands, publish states and the clock."""
     import dataclasses
+    import importlib.util
     import math
 
     from protocol.logs import setup_logging
@@ -66,6 +71,11 @@ def world(
         raise typer.BadParameter(f"{lockstep_timeout} is not in (0, 86400] seconds", param_hint="--lockstep-timeout")
     if obstacles is not None and not 0 <= obstacles <= 10000:
         raise typer.BadParameter(f"{obstacles} is not in 0..10000", param_hint="--obstacles")
+    if not 0 <= ros_domain <= 232:
+        raise typer.BadParameter(f"{ros_domain} is not in 0..232", param_hint="--ros-domain")
+    if ros2 and importlib.util.find_spec("rosbags") is None:
+        typer.echo("error: --ros2 needs the rosbags package: pip install 'btfleet[ros2]'", err=True)
+        raise typer.Exit(2)
     try:
         wmap = load_map(map_)
     except (MapError, ParamError) as exc:
@@ -78,5 +88,6 @@ def world(
         params = dataclasses.replace(params, world=dataclasses.replace(params.world, lockstep_timeout=lockstep_timeout))
     world_ = World(wmap, seed=seed, params=params, obstacles=obstacles)
     settings = options.transport_settings(connect, listen, mode)
-    opts = ServerOptions(lockstep=lockstep, speed=speed or 1.0, expect=expect, max_steps=max_steps, duration=duration)
+    opts = ServerOptions(lockstep=lockstep, speed=speed or 1.0, expect=expect, max_steps=max_steps, duration=duration,
+                         ros2=ros2, ros_domain=ros_domain)  # fmt: skip
     serve(world_, settings, fleet, opts)
