@@ -9,7 +9,7 @@ Every figure comes from a real ``btfleet run`` (router, world, stations, robots 
   seconds each;
 - completion: 50 robots, 5 stations, one task each, run until every task is completed.
 
-Usage: ``python bench/fleet.py [--sizes 1,5,10,20,50] [--sim-s 60] [--no-completion]``. The last line
+Usage: ``python bench/scale.py [--sizes 1,5,10,20,50] [--sim-s 60] [--no-completion]``. The last line
 is JSON.
 """
 
