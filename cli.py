@@ -16,6 +16,7 @@ from fleet.cli import version as version_cli
 from fleet.cli import world as world_cli
 from fleet.cli.bt import app as bt_app
 from fleet.cli.cid import app as cid_app
+from fleet.cli.map import app as map_app
 from fleet.cli.protocol import app as protocol_app
 
 app = typer.Typer(
@@ -30,6 +31,7 @@ app.command("world")(world_cli.world)
 launch_cli.register(app)  # up, ps, logs, down
 app.command("run")(run_cli.run)
 app.add_typer(cid_app, name="cid")
+app.add_typer(map_app, name="map")
 app.command("station")(station_cli.station)
 app.add_typer(station_cli.tasks_app, name="tasks")
 app.add_typer(station_cli.help_app, name="help")

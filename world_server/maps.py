@@ -25,11 +25,26 @@ from .images import MapError, read_image
 from .params import ObstacleParams, ParamError, Params, build, from_tables
 
 DATA = Path(__file__).resolve().parent / "data"
-BUILTIN = {"paper": DATA / "paper.toml"}
+#: The built-in map names: ``paper`` is a native TOML file; the others are drawn by ``mapgen`` as ROS maps.
+BUILTIN = {
+    "paper": "the seed's 50 m x 50 m area: two long walls, blocks, two stations",
+    "warehouse": "40 m x 30 m: seven racks in two bays with 2.5 m aisles, three stations (ROS map)",
+    "office": "30 m x 20 m: a corridor and ten rooms with 1.2 m doors, two stations (ROS map)",
+}
 Rect = tuple[float, float, float, float]
 Pose3 = tuple[float, float, float]
 
-__all__ = ["BUILTIN", "MapError", "StationSpec", "WorldMap", "ZoneSpec", "load_map", "load_ros_map", "load_toml_map"]
+__all__ = [
+    "BUILTIN",
+    "MapError",
+    "StationSpec",
+    "WorldMap",
+    "ZoneSpec",
+    "load_generated",
+    "load_map",
+    "load_ros_map",
+    "load_toml_map",
+]
 
 
 @dataclass
@@ -77,8 +92,10 @@ class WorldMap:
 def load_map(spec: str | Path) -> WorldMap:
     """A built-in map by name, or a ``.yaml``/``.yml`` ROS map, or a ``.toml`` native map or scenario."""
     text = str(spec)
+    if text == "paper":
+        return load_toml_map(DATA / "paper.toml")
     if text in BUILTIN:
-        return load_toml_map(BUILTIN[text])
+        return load_generated(text)
     path = Path(text)
     if path.suffix.lower() in (".yaml", ".yml"):
         return load_ros_map(path)
@@ -146,6 +163,24 @@ def load_ros_map(path: str | Path) -> WorldMap:
         raise MapError(f"{path}: cannot read map YAML: {exc.strerror or exc}") from None
     except UnicodeDecodeError as exc:
         raise MapError(f"{path}: not UTF-8 text: {exc.reason} at byte {exc.start}") from None
+    return ros_map(meta, path)
+
+
+def load_generated(name: str) -> WorldMap:
+    """A ``mapgen`` map: its image through the map_server rules, then its stations, spawns and zones."""
+    from . import mapgen
+
+    gen = mapgen.generate(name)
+    where = Path(f"<built-in {name}>")
+    base = ros_map(gen.yaml_meta, where, pixels=gen.image[:, :, None])
+    return _overlay(base, gen.scenario, where, has_base=True)
+
+
+def ros_map(meta: dict[str, Any], path: Path, pixels: np.ndarray | None = None) -> WorldMap:
+    """A map_server map from its YAML keys and its image (rows, cols, channels; row 0 at the top).
+
+    Without ``pixels`` the image the YAML names is read (relative to ``path``), once the keys are valid.
+    """
     missing = [k for k in ("image", "resolution", "origin") if k not in meta]
     if missing:
         raise MapError(f"{path}: missing key(s) {', '.join(missing)}")
@@ -162,7 +197,8 @@ def load_ros_map(path: str | Path) -> WorldMap:
     if not 0 <= free_t < occ_t <= 1:
         raise MapError(f"{path}: need 0 <= free_thresh < occupied_thresh <= 1, got {free_t} and {occ_t}")
     negate = bool(meta.get("negate", 0))
-    pixels = read_image(path.parent / str(meta["image"]))
+    if pixels is None:
+        pixels = read_image(path.parent / str(meta["image"]))
     cells = classify(pixels, mode, negate, occ_t, free_t)
     unknown_free = bool(meta.get("unknown_is_free", False))
     obstacle_min = int(meta.get("obstacle_min", 65))
@@ -237,7 +273,11 @@ def _from_doc(doc: dict[str, Any], path: Path) -> WorldMap:
             raise MapError(f"{path}: a map with a base takes its bounds and resolution from the base")
     else:
         base = _empty_map(doc, path)
-    wmap = base
+    return _overlay(base, doc, path, has_base="base" in doc)
+
+
+def _overlay(wmap: WorldMap, doc: dict[str, Any], path: Path, has_base: bool) -> WorldMap:
+    """``wmap`` with the document's obstacles, parameter tables, stations, spawns and zones added."""
     wmap.name = str(doc.get("name", path.stem))
     rects, polygons = _obstacles(doc.get("obstacles", []), path)
     wmap.rects = wmap.rects + rects
@@ -245,7 +285,7 @@ def _from_doc(doc: dict[str, Any], path: Path) -> WorldMap:
     drawn = gridlib.rasterize(wmap.grid.shape, wmap.resolution, wmap.origin, rects, polygons)
     wmap.grid = np.maximum(wmap.grid, drawn)
     tables = {k: doc[k] for k in ("world", "battery", "sensors") if k in doc}
-    if tables or "base" not in doc:
+    if tables or not has_base:
         wmap.params = from_tables(tables)
     wmap.stations = wmap.stations + _stations(doc.get("stations", []), wmap.params.world, path)
     wmap.spawns = wmap.spawns + [_pose(s, f"{path}: spawns[{i}]") for i, s in enumerate(doc.get("spawns", []))]
