@@ -4,10 +4,12 @@ Trees: a flat Sequence of 100 always-SUCCESS leaves, and the robot's tree (robot
 with stub leaves (an uncommitted robot: every block runs, ReturnAndRecharge and NegotiateTask succeed).
 Cost per node = time per tick / nodes the tick reached (the same nodes in both libraries).
 The last line is JSON for the flat tree: {"btfleet_us_per_node": X, "py_trees_us_per_node": Y, "ratio": Y/X}.
+``--smoke`` runs the same measurements with a hundredth of the ticks (seconds, for ``make test``).
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 import time
@@ -138,6 +140,14 @@ def _with(composite, kids):
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    parser.add_argument("--smoke", action="store_true", help="a hundredth of the ticks: a quick check that it runs")
+    args = parser.parse_args()
+    scale = 0.01 if args.smoke else 1.0
+
+    def n(ticks: int) -> int:
+        return max(5, int(ticks * scale))
+
     flat = flat_btfleet()
     flat.tick()
     nodes_flat = len(flat.reached())
@@ -146,12 +156,12 @@ def main() -> None:
     flat_py.tick_once()
     assert flat.tick() == SUCCESS and flat_py.status == py_trees.common.Status.SUCCESS
 
-    bt_us = best_per_tick(flat.tick, 3000) / nodes_flat * 1e6
-    bt_cls_us = best_per_tick(flat_cls.tick, 3000) / nodes_flat * 1e6
-    py_us = best_per_tick(flat_py.tick_once, 100, repeats=5) / nodes_flat * 1e6
+    bt_us = best_per_tick(flat.tick, n(3000)) / nodes_flat * 1e6
+    bt_cls_us = best_per_tick(flat_cls.tick, n(3000)) / nodes_flat * 1e6
+    py_us = best_per_tick(flat_py.tick_once, n(100), repeats=5) / nodes_flat * 1e6
     observed = flat_btfleet()
     observed.add_observer(ChangeRecorder())
-    obs_us = best_per_tick(observed.tick, 500) / nodes_flat * 1e6
+    obs_us = best_per_tick(observed.tick, n(500)) / nodes_flat * 1e6
 
     robot = robot_btfleet()
     robot.tick()
@@ -159,8 +169,8 @@ def main() -> None:
     robot_py = robot_py_trees()
     robot_py.tick_once()
     assert robot.status == SUCCESS and robot_py.status == py_trees.common.Status.SUCCESS
-    r_bt = best_per_tick(robot.tick, 20000) / nodes_robot * 1e6
-    r_py = best_per_tick(robot_py.tick_once, 1000, repeats=5) / nodes_robot * 1e6
+    r_bt = best_per_tick(robot.tick, n(20000)) / nodes_robot * 1e6
+    r_py = best_per_tick(robot_py.tick_once, n(1000), repeats=5) / nodes_robot * 1e6
 
     from importlib.metadata import version
 

@@ -19,7 +19,7 @@ from functools import partial
 
 from .errors import TickError
 from .node import ACTION, CONDITION, Leaf
-from .status import FAILURE, NAMES, RUNNING, SUCCESS
+from .status import COMPLETED, FAILURE, NAMES, RUNNING, SUCCESS
 
 
 class Action(Leaf):
@@ -46,7 +46,7 @@ class StatefulAction(Action):
 
     def tick(self) -> int:
         s = self.on_running() if self._running else self.on_start()
-        self._running = s == 1 and s is not True
+        self._running = s == RUNNING and s is not True
         return s
 
     @property
@@ -65,9 +65,9 @@ def _condition_result(node: Leaf, value) -> int:
         return SUCCESS
     if value is False:
         return FAILURE
-    if value == 2 or value == 3:
+    if value in COMPLETED:
         return int(value)
-    shown = NAMES[value] if type(value) is int and 0 <= value < 4 else repr(value)
+    shown = NAMES[value] if type(value) is int and 0 <= value < len(NAMES) else repr(value)
     raise TickError(
         f"Condition {node.name!r} ({node.type_id}) returned {shown}; a Condition returns SUCCESS or FAILURE"
     )
@@ -167,7 +167,7 @@ class Flipper(Leaf):
 
     def tick(self) -> int:
         s = self._next
-        self._next = 5 - s  # 2 <-> 3
+        self._next = FAILURE if s == SUCCESS else SUCCESS
         return s
 
 

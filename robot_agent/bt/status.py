@@ -1,19 +1,25 @@
-"""Node statuses: plain ints in the hot path, ``Status`` for display.
+"""Node statuses: ``Status`` is an ``IntEnum``; the hot path compares plain ints taken from it.
 
-The numbers are BehaviorTree.CPP's and the protocol's (``protocol.messages.bt.NodeStatus``),
-so a status travels to a monitor without translation.
+The numbers are BehaviorTree.CPP's and the protocol's (``protocol.messages.bt.NodeStatus``), so a status
+travels to a monitor without translation. ``IDLE``, ``RUNNING``, ... are ``int(Status.X)``: comparing an
+int with an ``IntEnum`` member leaves CPython's fast int path, which a tick of a hundred nodes would feel.
 """
 
 from __future__ import annotations
 
+from typing import Final
+
 from protocol.messages.bt import NodeStatus as Status
 
-IDLE = 0
-RUNNING = 1
-SUCCESS = 2
-FAILURE = 3
+IDLE: Final = int(Status.IDLE)
+RUNNING: Final = int(Status.RUNNING)
+SUCCESS: Final = int(Status.SUCCESS)
+FAILURE: Final = int(Status.FAILURE)
 
-NAMES = ("IDLE", "RUNNING", "SUCCESS", "FAILURE")
+#: SUCCESS and FAILURE: the statuses of a node that finished.
+COMPLETED: Final = frozenset((SUCCESS, FAILURE))
+
+NAMES = tuple(s.name for s in sorted(Status))
 _BY_NAME = {n.lower(): i for i, n in enumerate(NAMES)}
 
 
@@ -30,4 +36,4 @@ def parse_status(text: str) -> int:
         raise ValueError(f"unknown status {text!r}: use success, failure, running or idle") from None
 
 
-__all__ = ["FAILURE", "IDLE", "NAMES", "RUNNING", "SUCCESS", "Status", "parse_status", "status_name"]
+__all__ = ["COMPLETED", "FAILURE", "IDLE", "NAMES", "RUNNING", "SUCCESS", "Status", "parse_status", "status_name"]

@@ -16,7 +16,7 @@ from .clock import ManualClock
 from .errors import TickError
 from .leaves import TwinGroup, TwinLeaf
 from .node import Node
-from .status import IDLE, NAMES, RUNNING
+from .status import FAILURE, IDLE, NAMES, RUNNING, SUCCESS
 
 #: ``observer(tree, changes)``: called after every tick; ``changes`` lists (node id, status) pairs whose
 #: status differs from the previous tick's snapshot (un-reached nodes count as IDLE).
@@ -86,7 +86,7 @@ class Tree:
     def tick(self) -> int:
         """Tick the root's child once; returns its status."""
         s = self._tick()
-        if s != 2 and s != 3 and (s != 1 or s is True):
+        if s != SUCCESS and s != FAILURE and (s != RUNNING or s is True):
             raise TickError(
                 f"the root {self.root.name!r} returned {s!r}; a node must return RUNNING, SUCCESS or FAILURE"
             )

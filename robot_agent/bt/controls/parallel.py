@@ -53,13 +53,13 @@ class Parallel(Control):
                 continue
             s = t()
             stat[i] = s
-            if s == 2:
+            if s == SUCCESS:
                 done[i] = True
                 succ += 1
-            elif s == 3:
+            elif s == FAILURE:
                 done[i] = True
                 fail += 1
-            elif s != 1 or s is True:
+            elif s != RUNNING or s is True:
                 raise bad_status(self, i, s)
             if succ >= need_s:
                 self._finish(i)

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 from ..errors import TickError
 from ..node import Decorator
-from ..status import FAILURE, NAMES, RUNNING, SUCCESS
+from ..status import COMPLETED, FAILURE, NAMES, RUNNING, SUCCESS
 
 
 def bad_child_status(node, value) -> TickError:
-    shown = NAMES[value] if type(value) is int and 0 <= value < 4 else repr(value)
+    shown = NAMES[value] if type(value) is int and 0 <= value < len(NAMES) else repr(value)
     child = node.children[0]
     return TickError(
         f"{child.name!r} ({child.type_id}) returned {shown}; a node must return RUNNING, SUCCESS or FAILURE"
@@ -25,11 +25,11 @@ class Inverter(Decorator):
     def tick(self) -> int:
         s = self._child_tick()
         self._child_status = s
-        if s == 2:
+        if s == SUCCESS:
             return FAILURE
-        if s == 3:
+        if s == FAILURE:
             return SUCCESS
-        if s == 1 and s is not True:
+        if s == RUNNING and s is not True:
             return RUNNING
         raise bad_child_status(self, s)
 
@@ -40,9 +40,9 @@ class ForceSuccess(Decorator):
     def tick(self) -> int:
         s = self._child_tick()
         self._child_status = s
-        if s == 2 or s == 3:
+        if s in COMPLETED:
             return SUCCESS
-        if s == 1 and s is not True:
+        if s == RUNNING and s is not True:
             return RUNNING
         raise bad_child_status(self, s)
 
@@ -53,8 +53,8 @@ class ForceFailure(Decorator):
     def tick(self) -> int:
         s = self._child_tick()
         self._child_status = s
-        if s == 2 or s == 3:
+        if s in COMPLETED:
             return FAILURE
-        if s == 1 and s is not True:
+        if s == RUNNING and s is not True:
             return RUNNING
         raise bad_child_status(self, s)

@@ -61,7 +61,7 @@ class _Loop(Decorator):
             elif s == ends:
                 self._done = 0
                 return ends
-            elif s == 1 and s is not True:
+            elif s == RUNNING and s is not True:
                 return RUNNING
             else:
                 raise bad_child_status(self, s)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from ..node import Decorator
 from ..ports import input_port
-from ..status import FAILURE, RUNNING
+from ..status import COMPLETED, FAILURE, RUNNING
 from .basic import bad_child_status
 
 
@@ -42,9 +42,9 @@ class Timeout(Decorator):
             return FAILURE
         s = self._child_tick()
         self._child_status = s
-        if s == 1 and s is not True:
+        if s == RUNNING and s is not True:
             return RUNNING
-        if s == 2 or s == 3:
+        if s in COMPLETED:
             self._started = False
             return s
         raise bad_child_status(self, s)
