@@ -1,6 +1,7 @@
 """Allocation quality of a few `btfleet run`s, fast: path-model distance and makespan over (a) the optimum.
 
     PYTHONPATH=$PWD python bench/alloc.py --cells 2x2,3x2,3x3 --out /tmp/alloc [--jobs 2] [--cid-arch default]
+    python bench/alloc.py --smoke      # one 1x1 cell in a temporary directory: a check that it runs
 
 Runs each cell (`btfleet run --lockstep --seed S`, synthetic CID unless `--cid-from`), then scores it as
 `btfleet experiment paper` does (fleet.experiments.baselines: the fleet's routes in completion order
@@ -16,23 +17,18 @@ import argparse
 import json
 import math
 import shutil
+import tempfile
 from pathlib import Path
 
 from fleet.experiments import tables
 from fleet.experiments.runs import RunSpec, run_all
 
 
-def _load_map():
-    from world_server.grid import to_occupancy_grid  # as cli.py wires the experiment
-    from world_server.maps import load_map
-
-    return to_occupancy_grid(load_map("paper"))
-
-
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--smoke", action="store_true", help="one 1x1 cell in a temporary directory")
     ap.add_argument("--cells", default="2x2,3x2,3x3")
-    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--out", type=Path, default=None, help="results directory (required unless --smoke)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--cid-arch", default="default")
@@ -40,6 +36,11 @@ def main() -> None:
     ap.add_argument("--fresh", action="store_true")
     ap.add_argument("--vrp-s", type=float, default=2.0)
     args = ap.parse_args()
+    if args.smoke:
+        args.cells, args.out, args.fresh, args.vrp_s = "1x1", Path(tempfile.mkdtemp(prefix="alloc-smoke-")), True, 0.5
+    elif args.out is None:
+        ap.error("--out is required (or --smoke)")
+    from fleet.cli.experiment import paper_map
     from fleet.experiments import baselines
     from robot_agent.planning import Planner
 
@@ -60,7 +61,7 @@ def main() -> None:
         for nr, nt in cells
     ]
     results = run_all(specs, args.jobs, lambda r: print(f"  ran {r.spec.label}: exit {r.returncode}"), reuse=True)
-    planner = Planner.from_occupancy_grid(_load_map(), robot_radius=0.25, margin=0.1)
+    planner = Planner.from_occupancy_grid(paper_map(), robot_radius=0.25, margin=0.1)
     ratios = []
     for r in results:
         s = r.summary
@@ -82,10 +83,15 @@ def main() -> None:
             f" {s.get('makespan_s') or math.nan:.0f} s, help {s.get('help_calls')},"
             f" wall {s.get('wall_s', math.nan):.0f} s | routes {fleet.routes} opt {best_d.routes}"
         )
-    if ratios:
-        n = len(ratios)
-        print(f"mean over {n} complete cells: dist {sum(d for d, _ in ratios) / n:.3f}"
-              f" makespan {sum(m for _, m in ratios) / n:.3f}")  # fmt: skip
+    if args.smoke and not ratios:
+        raise SystemExit("alloc smoke: the 1x1 cell did not complete")
+    n = len(ratios)
+    mean_d = round(sum(d for d, _ in ratios) / n, 3) if n else None
+    mean_m = round(sum(m for _, m in ratios) / n, 3) if n else None
+    if n:
+        print(f"mean over {n} complete cells: dist {mean_d:.3f} makespan {mean_m:.3f}")
+    print(json.dumps({"bench": "alloc", "cells": args.cells, "complete_cells": n, "distance_over_optimum": mean_d,
+                      "makespan_over_optimum": mean_m}))  # fmt: skip
 
 
 if __name__ == "__main__":

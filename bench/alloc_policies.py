@@ -61,7 +61,10 @@ def main() -> None:
     ap.add_argument("--cells", default="3x3,3x4,3x5,4x3,4x4,4x5,5x3,5x4,5x5")
     ap.add_argument("--seeds", default="1,2,3")
     ap.add_argument("--vrp-s", type=float, default=2.0)
+    ap.add_argument("--smoke", action="store_true", help="one small cell, one seed: a check that it runs")
     a = ap.parse_args()
+    if a.smoke:
+        a.cells, a.seeds, a.vrp_s = "2x2", "1", 0.5
     grid = to_occupancy_grid(load_map("paper"))
     planner = Planner.from_occupancy_grid(grid, robot_radius=0.25, margin=0.1)
     ratios: dict[str, list[tuple[int, float, float]]] = {}

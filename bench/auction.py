@@ -109,7 +109,10 @@ def main() -> None:
     ap.add_argument("--tasks", type=int, default=200)
     ap.add_argument("--bidders", type=int, default=20)
     ap.add_argument("--sync", default="FULL")
+    ap.add_argument("--smoke", action="store_true", help="10 tasks, 3 bidders: a check that it runs")
     args = ap.parse_args()
+    if args.smoke:
+        args.tasks, args.bidders = 10, 3
 
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     fleet = f"bench{os.getpid()}"

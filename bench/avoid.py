@@ -29,18 +29,13 @@ sys.path.insert(0, str(ROOT))
 from robot_agent.driver import Driver  # noqa: E402
 from robot_agent.motion import MotionLimits, PathFollower, avoid, scan_hits  # noqa: E402
 from robot_agent.planning import Planner  # noqa: E402
+from world_server import states  # noqa: E402
 from world_server.bodies import RobotSpec  # noqa: E402
 from world_server.grid import to_occupancy_grid  # noqa: E402
 from world_server.maps import load_map  # noqa: E402
-from world_server.server import WorldServer  # noqa: E402
 from world_server.world import World  # noqa: E402
 
-HALL = ROOT / "tests" / "robot" / "maps" / "hall.toml"
-
-
-class _Shim:
-    def __init__(self, world: World) -> None:
-        self.world = world
+HALL = ROOT / "tests" / "robot_agent" / "maps" / "hall.toml"
 
 
 def _static_only(self, pose, velocity, scan, t, dt, wish, on_map=None):
@@ -55,7 +50,6 @@ def run(seed: int, obstacles: int, steps: int, static_only: bool) -> dict:
     world.add_robot(RobotSpec("r1"), pose=(4.0, 4.0, 0.0))
     planner = Planner.from_occupancy_grid(to_occupancy_grid(wmap), robot_radius=0.25, margin=0.1)
     driver = Driver(planner, MotionLimits())
-    shim = _Shim(world)
     goals = [(20.0, 4.0), (4.0, 4.0)]
     original = PathFollower.avoidance
     if static_only:
@@ -64,7 +58,7 @@ def run(seed: int, obstacles: int, steps: int, static_only: bool) -> dict:
     try:
         driver.go(goals[0])
         for _ in range(steps):
-            st = WorldServer.robot_state(shim, 0)
+            st = states.robot_state(world, 0)
             follower = driver.follower
             t0 = time.thread_time_ns()
             step = driver.step(st.pose, (st.velocity.v, st.velocity.w), st.scan, world.t, world.dt)
@@ -77,7 +71,7 @@ def run(seed: int, obstacles: int, steps: int, static_only: bool) -> dict:
             world.step()
     finally:
         PathFollower.avoidance = original
-    st = WorldServer.robot_state(shim, 0)
+    st = states.robot_state(world, 0)
     ms = np.asarray(costs) / 1e6
     return {"mean_ms": float(ms.mean()), "p95_ms": float(np.percentile(ms, 95)), "max_ms": float(ms.max()),
             "obstacle_collisions": st.collisions.obstacle, "wall_collisions": st.collisions.wall,
@@ -85,11 +79,14 @@ def run(seed: int, obstacles: int, steps: int, static_only: bool) -> dict:
 
 
 def main() -> None:
-    seeds_arg = sys.argv[1] if len(sys.argv) > 1 else "1-4"
+    """``avoid.py [SEEDS [OBSTACLES [STEPS]]]``; ``--smoke``: one seed, 200 steps."""
+    smoke = "--smoke" in sys.argv
+    argv = [a for a in sys.argv[1:] if a != "--smoke"] or (["1", "2", "200"] if smoke else [])
+    seeds_arg = argv[0] if argv else "1-4"
     a, _, b = seeds_arg.partition("-")
     seeds = list(range(int(a), int(b or a) + 1))
-    obstacles = int(sys.argv[2]) if len(sys.argv) > 2 else 3
-    steps = int(sys.argv[3]) if len(sys.argv) > 3 else 1500
+    obstacles = int(argv[1]) if len(argv) > 1 else 3
+    steps = int(argv[2]) if len(argv) > 2 else 1500
     out = {}
     for name, static_only in (("tracking", False), ("static_only_peer", True)):
         runs = [run(s, obstacles, steps, static_only) for s in seeds]

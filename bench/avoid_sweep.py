@@ -31,7 +31,7 @@ from tests.conftest import free_port  # noqa: E402
 from tests.robot_agent.helpers import ScriptedStation  # noqa: E402
 from tests.world_server.client import WorldClient  # noqa: E402
 
-HALL = ROOT / "tests" / "robot" / "maps" / "hall.toml"
+HALL = ROOT / "tests" / "robot_agent" / "maps" / "hall.toml"
 
 
 def _start(cmd: list[str], log: Path, ready: str, timeout: float = 60.0) -> subprocess.Popen:
@@ -108,8 +108,11 @@ def _seeds(text: str) -> list[int]:
 
 
 def main() -> None:
-    seeds = _seeds(sys.argv[1] if len(sys.argv) > 1 else "1-8")
-    counts = [int(x) for x in (sys.argv[2] if len(sys.argv) > 2 else "2,3").split(",")]
+    """``avoid_sweep.py [SEEDS [COUNTS]]``; ``--smoke``: one seed with two obstacles."""
+    smoke = "--smoke" in sys.argv
+    argv = [a for a in sys.argv[1:] if a != "--smoke"] or (["1", "2"] if smoke else [])
+    seeds = _seeds(argv[0] if argv else "1-8")
+    counts = [int(x) for x in (argv[1] if len(argv) > 1 else "2,3").split(",")]
     runs = []
     with tempfile.TemporaryDirectory() as tmp:
         for count in counts:

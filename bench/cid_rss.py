@@ -82,6 +82,7 @@ def run(name: str, extra: str | None, db: str) -> dict:
 
 
 def main() -> None:
+    """Every configuration in its own child process; ``--smoke`` runs the same (a few seconds in all)."""
     with tempfile.TemporaryDirectory() as tmp:
         results = [run(name, extra, f"{tmp}/{name}.db") for name, extra in CONFIGS.items()]
     for r in results:

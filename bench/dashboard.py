@@ -77,9 +77,11 @@ def frame_cost(state: FleetState, sections: tuple[str, ...], reps: int = 200) ->
 
 
 def main() -> None:
+    """Fleets of 5, 20 and 50 robots; ``--smoke``: 5 robots and fewer steps, a check that it runs."""
+    smoke = "--smoke" in sys.argv
     rows = []
-    for n in (5, 20, 50):
-        items = envelopes(n, 200)
+    for n in (5,) if smoke else (5, 20, 50):
+        items = envelopes(n, 20 if smoke else 200)
         state = FleetState("bench")
         t0 = time.perf_counter()
         for item in items:

@@ -27,10 +27,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from robot_agent.driver import Driver
 from robot_agent.motion import MotionLimits
 from robot_agent.planning import Planner
+from world_server import states
 from world_server.bodies import RobotSpec
 from world_server.grid import to_occupancy_grid
 from world_server.maps import load_map
-from world_server.server import WorldServer
 from world_server.world import World
 
 
@@ -58,7 +58,10 @@ def main() -> None:
     ap.add_argument("--robots", type=int, default=10)
     ap.add_argument("--steps", type=int, default=600)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--smoke", action="store_true", help="2 robots, 50 steps: a check that it runs")
     a = ap.parse_args()
+    if a.smoke:
+        a.robots, a.steps = 2, 50
     world = World(load_map("paper"), seed=a.seed)
     world.dt = 0.2
     rng = np.random.default_rng(a.seed)
@@ -68,8 +71,6 @@ def main() -> None:
     plan_s = [0.0]
     for name in ("plan", "estimate"):  # planning is timed apart: a fleet shares its fields, this loop does not
         setattr(planner, name, timed(getattr(planner, name), plan_s))
-    server = WorldServer.__new__(WorldServer)  # only its robot_state(); no Zenoh
-    server.world = world
     drivers = []
     for i in range(a.robots):
         world.add_robot(RobotSpec(f"r{i + 1}", limits.radius, 20.0, limits.max_v, limits.max_w, limits.max_acc),
@@ -80,9 +81,9 @@ def main() -> None:
     arrivals = 0
     for _ in range(a.steps):
         t0 = time.thread_time()
-        states = [server.robot_state(i) for i in range(a.robots)]
+        robot_states = [states.robot_state(world, i) for i in range(a.robots)]
         t1 = time.thread_time()
-        for i, (driver, st) in enumerate(zip(drivers, states, strict=True)):
+        for i, (driver, st) in enumerate(zip(drivers, robot_states, strict=True)):
             if driver.goal is None:
                 driver.go(free_point(world, rng))
             step = driver.step(st.pose, (st.velocity.v, st.velocity.w), st.scan, world.t, world.dt)

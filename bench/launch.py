@@ -65,5 +65,7 @@ def main(sizes: list[int]) -> dict:
     return {"bench": "launch", "cpus": os.cpu_count(), "results": results}
 
 
-if __name__ == "__main__":
-    print(json.dumps(main([int(a) for a in sys.argv[1:]] or [1, 10, 20])))
+if __name__ == "__main__":  # ``launch.py [N ...]``; ``--smoke``: one process
+    _smoke = "--smoke" in sys.argv
+    _sizes = [int(a) for a in sys.argv[1:] if a != "--smoke"]
+    print(json.dumps(main(_sizes or ([1] if _smoke else [1, 10, 20]))))

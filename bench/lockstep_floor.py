@@ -31,7 +31,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from fleet.run.runner import free_port  # noqa: E402
+from fleet.run.procs import free_port  # noqa: E402
 from protocol import keys  # noqa: E402
 from protocol.messages import Clock, ClockMode, Pose, RangeScan, RobotState, StepDone, VelocityCommand  # noqa: E402
 from protocol.transport import Envelope, Node, TransportSettings  # noqa: E402
@@ -174,7 +174,10 @@ def main() -> None:
     ap.add_argument("--fleet-run", action="store_true", help="also run btfleet run with as many robots")
     ap.add_argument("--participant"), ap.add_argument("--role"), ap.add_argument("--endpoint")
     ap.add_argument("--fleet")
+    ap.add_argument("--smoke", action="store_true", help="2 robots, 1 other, 50 steps: a check that it runs")
     a = ap.parse_args()
+    if a.smoke:
+        a.robots, a.others, a.steps = 2, 1, 50
     if a.participant:
         return participant(a.fleet, a.endpoint, a.role, a.participant)
     out = {"cpus": os.cpu_count(), "load_avg_1m_at_start": round(os.getloadavg()[0], 2), "dt": DT,

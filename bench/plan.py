@@ -178,13 +178,16 @@ def bench_map(name: str, grid: GridMap, stations: dict[str, tuple[float, float]]
 
 
 def main() -> None:
-    pairs = int(sys.argv[1]) if len(sys.argv) > 1 else 200
-    peers = int(sys.argv[2]) if len(sys.argv) > 2 else 6
+    """``plan.py [PAIRS [PEERS]]``; ``--smoke``: 5 pairs, 1 peer."""
+    smoke = "--smoke" in sys.argv
+    argv = [a for a in sys.argv[1:] if a != "--smoke"] or (["5", "1"] if smoke else [])
+    pairs = int(argv[0]) if argv else 200
+    peers = int(argv[1]) if len(argv) > 1 else 6
     results = [
         bench_map("test-50m", test_map(), {"s1": (-22.0, -22.0), "s2": (22.0, 0.0), "s3": (-10.0, 22.0)}, pairs, peers)
     ]
-    maps = next((p for p in (ROOT.parent / "shared" / "maps", Path("/work/shared/maps")) if p.is_dir()), None)
-    if maps is not None and (maps / "warehouse.yaml").exists():
+    maps = ROOT.parent / "shared" / "maps"  # Nav2's warehouse, beside the checkout
+    if not smoke and (maps / "warehouse.yaml").exists():
         wh = load_ros_map(maps / "warehouse.yaml")
         results.append(bench_map("warehouse", wh, {"s1": (-13.0, -23.0), "s2": (12.0, 20.0)}, pairs, peers))
     for r in results:

@@ -78,7 +78,10 @@ def main() -> None:
         "--robot-log", help="write the robot's log here (with BTFLEET_LOG_LEVEL=DEBUG: RSS per start-up stage)"
     )
     ap.add_argument("--no-field-cache", action="store_true", help="no shared field directory (fields in memory)")
+    ap.add_argument("--smoke", action="store_true", help="60 steps: a check that it runs")
     args = ap.parse_args()
+    if args.smoke:
+        args.steps = 60
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     router = open_session(TransportSettings(mode="router", listen=[endpoint]))
     fleet = "bench-rss"

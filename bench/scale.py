@@ -48,12 +48,16 @@ def main() -> None:
     ap.add_argument("--sim-s", type=float, default=60.0, help="simulated seconds per speed run")
     ap.add_argument("--no-completion", action="store_true", help="skip the 50-robot run to completion")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--smoke", action="store_true", help="2 robots for 5 simulated seconds, no completion run")
     a = ap.parse_args()
+    if a.smoke:
+        a.sizes, a.sim_s, a.no_completion = "2", 5.0, True
     out: dict = {"cpus": os.cpu_count(), "load_avg_1m_at_start": round(os.getloadavg()[0], 2)}
     with tempfile.TemporaryDirectory(prefix="btfleet-bench-") as tmp:
         tmp = Path(tmp)
         # 1. Start-up of 20 robots (no tasks: the run ends once they are registered).
-        code, s, wall = btfleet_run(tmp / "startup", "--robots", "20", "--tasks-per-robot", "0", "--seed", str(a.seed))
+        n0 = "2" if a.smoke else "20"
+        code, s, wall = btfleet_run(tmp / "startup", "--robots", n0, "--tasks-per-robot", "0", "--seed", str(a.seed))
         reg = s["wall"]["startup"]["robots_registered_s"]
         rss = [v for v in s["robot_peak_rss_mb"].values() if v is not None]
         out["startup_20"] = {"robots_registered_s": reg, "goal_s": 5.0, "met": reg <= 5.0,

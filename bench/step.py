@@ -51,7 +51,10 @@ def main() -> None:
     ap.add_argument("--long", type=float, default=80.0, help="simulated seconds of the long run")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--tasks-per-robot", type=int, default=3)
+    ap.add_argument("--smoke", action="store_true", help="1 robot, 4 and 8 simulated seconds: a check that it runs")
     a = ap.parse_args()
+    if a.smoke:
+        a.sizes, a.short, a.long, a.tasks_per_robot = "1", 4.0, 8.0, 1
     out: dict = {"load_avg_1m_at_start": round(os.getloadavg()[0], 2), "sizes": {}}
     with tempfile.TemporaryDirectory(prefix="btfleet-step-") as tmp:
         for n in [int(v) for v in a.sizes.split(",") if v]:

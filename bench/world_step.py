@@ -70,7 +70,7 @@ def measure_steps(world: World, steps: int) -> np.ndarray:
 
 def measure_outputs(world: World, rounds: int) -> tuple[float, float]:
     """(ms per 50-robot scan round, ms per 50-robot RobotState build + encode incl. scans)."""
-    from world_server.server import WorldServer
+    from world_server import states
 
     n = len(world.robots)
     t0 = time.thread_time_ns()
@@ -81,13 +81,8 @@ def measure_outputs(world: World, rounds: int) -> tuple[float, float]:
     t0 = time.thread_time_ns()
     for _ in range(rounds):
         for i in range(n):
-            encode(WorldServer.robot_state(_Shim(world), i))
+            encode(states.robot_state(world, i))
     return scan_ms, (time.thread_time_ns() - t0) / 1e6 / rounds
-
-
-class _Shim:
-    def __init__(self, world: World) -> None:
-        self.world = world
 
 
 def stats(ms: np.ndarray) -> dict[str, float]:
@@ -103,7 +98,10 @@ def main() -> None:
     ap.add_argument("--robots", type=int, default=50)
     ap.add_argument("--obstacles", type=int, default=20)
     ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--smoke", action="store_true", help="5 robots, 2 obstacles, 50 steps: a check that it runs")
     args = ap.parse_args()
+    if args.smoke:
+        args.robots, args.obstacles, args.steps = 5, 2, 50
     result: dict[str, object] = {"robots": args.robots, "obstacles": args.obstacles, "steps": args.steps}
     for name, spec in (("paper", "paper"), ("warehouse", shared_map("warehouse"))):
         wmap = load_map(spec)

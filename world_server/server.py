@@ -28,7 +28,6 @@ from protocol.codec import to_jsonable
 from protocol.messages import (
     Clock,
     ClockMode,
-    Collisions,
     ErrorReply,
     ObstacleBrief,
     Pose,
@@ -37,7 +36,6 @@ from protocol.messages import (
     RobotRegistration,
     RobotResume,
     RobotState,
-    Twist,
     WorldEvent,
     WorldEventKind,
     WorldMetrics,
@@ -45,6 +43,7 @@ from protocol.messages import (
 )
 from protocol.ros2.names import RosSample
 from protocol.transport import Envelope, LivelinessChange, Node, TransportSettings
+from world_server import states
 
 from .bodies import RobotSpec
 from .clock import FreeClock, Lockstep
@@ -232,30 +231,10 @@ class WorldServer:
         self._last_clock_wall = time.monotonic()
 
     def _columns(self) -> tuple[list, ...]:
-        """The world's per-robot arrays as Python lists, read once per step for every robot's state."""
-        w = self.world
-        return tuple(a.tolist() for a in (w.pose, w.vel, w.battery.pct, w.docked, w.odometer, w.immobile))
+        return states.columns(self.world)
 
     def robot_state(self, i: int, columns: tuple[list, ...] | None = None) -> RobotState:
-        world = self.world
-        robot = world.robots[i]
-        pose, vel, pct, docked, odometer, immobile = columns or self._columns()
-        x, y, th = pose[i]
-        v, w = vel[i]
-        return RobotState(
-            robot=robot.spec.id,
-            pose=Pose(x=x, y=y, theta=math.remainder(th, math.tau)),
-            velocity=Twist(v=v, w=w),
-            battery_pct=pct[i],
-            docked=docked[i],
-            dock_station=robot.dock[0] if robot.dock else None,
-            odometer_m=odometer[i],
-            collisions=Collisions(**robot.collisions),
-            scan=world.scan(i),
-            immobile=immobile[i],
-            stamp=world.t,
-            step=world.steps,
-        )
+        return states.robot_state(self.world, i, columns)
 
     def snapshot(self) -> WorldSnapshot:
         world = self.world
