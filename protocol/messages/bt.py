@@ -11,12 +11,13 @@ from .common import Count, Id, Message, SimTime
 
 
 class NodeStatus(enum.IntEnum):
-    """A node's status, as BehaviorTree.CPP numbers them."""
+    """A node's status, as BehaviorTree.CPP numbers them (SKIPPED: a pre-condition skipped the node)."""
 
     IDLE = 0
     RUNNING = 1
     SUCCESS = 2
     FAILURE = 3
+    SKIPPED = 4
 
 
 class BtNode(msgspec.Struct, kw_only=True, array_like=True):
