@@ -25,7 +25,7 @@ from pathlib import Path
 from protocol import keys
 from protocol.codec import ProtocolError, decode, encode
 from protocol.keys import WORLD_ID
-from protocol.lockstep import Roster, StepGate
+from protocol.lockstep import Participant, Roster, StepGate
 from protocol.messages import (
     Clock,
     ClockMode,
@@ -35,7 +35,6 @@ from protocol.messages import (
     OccupancyGrid,
     Pose,
     StationInfo,
-    StepDone,
     SubmitReply,
     TaskList,
     TaskQuery,
@@ -98,6 +97,8 @@ class StationServer:
         self.area: Area | None = Area(config.bounds) if config.bounds else None
         self.node = Node(settings, config.fleet, "station", config.id)
         self.clock: Clock | None = None
+        #: Lockstep: this station's StepDone reports.
+        self.steps = Participant(self.node, config.id, "station")
         #: Lockstep: inputs wait here until two steps after their stamp (protocol.lockstep).
         self.gate = StepGate()
         #: Robots joining, at steps that do not depend on timing in lockstep.
@@ -302,14 +303,9 @@ class StationServer:
 
     def _tick(self, clock: Clock) -> None:
         lockstep = clock.mode == ClockMode.LOCKSTEP
-        if (
-            lockstep
-            and self.clock is not None
-            and self.clock.mode == ClockMode.LOCKSTEP
-            and clock.step <= self.clock.step
-        ):
+        if lockstep and self.steps.lockstep and not self.steps.fresh(clock.step):
             # The world re-sends a step's clock while it waits for someone: step once, confirm again.
-            self.node.publish(keys.STEP_DONE, StepDone(participant=self.cfg.id, role="station", step=clock.step))
+            self.steps.confirm(clock.step)
             return
         self.clock = clock
         # Inputs of this step are handled at this step's time, so what they cause is stamped with it.
@@ -333,9 +329,9 @@ class StationServer:
             for entry in self.auction.tasks.values():
                 if entry.held:
                     self.node.publish(keys.TASK_STATUS, entry.status(self.cfg.id, t))
-        if clock.mode == ClockMode.LOCKSTEP:
+        if lockstep:
             self._flush()
-            self.node.publish(keys.STEP_DONE, StepDone(participant=self.cfg.id, role="station", step=clock.step))
+        self.steps.done(clock.step, lockstep)
 
     # Intake and queries ------------------------------------------------------------------------------
     def _submit(self, item: Envelope) -> None:

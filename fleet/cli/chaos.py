@@ -39,7 +39,8 @@ def chaos(
     ] = None,
 ) -> None:
     """Run a fleet with faults from a seeded schedule; print whether every invariant held."""
-    from fleet.chaos.harness import FaultSpecError, parse_spec, run_once
+    from fleet.chaos.harness import run_once
+    from fleet.chaos.plan import FaultSpecError, parse_spec
     from fleet.run.scenario import ScenarioError, load, with_overrides
 
     try:

@@ -1,4 +1,5 @@
-"""A run's results directory: ``events.jsonl``, ``summary.json``, the robots' CID databases, and the table.
+"""A run's results directory: ``layout.json``, ``events.jsonl``, ``summary.json``, the robots' CID databases,
+and the table.
 
 ``events.jsonl`` holds one JSON object per line, ``{"t": simulated seconds, "kind": ..., fields}``,
 sorted by time and then by content, so two lockstep runs with the same seed give the same file.
@@ -14,6 +15,9 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+import msgspec
+
+from fleet.run import generate
 from protocol.codec import to_json
 
 #: Summary keys whose values depend on the wall clock or the machine (left out of determinism checks).
@@ -30,6 +34,43 @@ def sorted_events(events: list[dict[str, Any]]) -> list[dict[str, Any]]:
     sim = [e for e in events if not e.get("wall")]
     wall = [e for e in events if e.get("wall")]
     return sorted(sim, key=_sort_key) + wall
+
+
+def write_layout(path: Path, fleet: str, router: str, map_: str, lay: generate.Layout) -> None:
+    """What the run placed where: stations, robots and tasks, as the generator drew them."""
+    doc = {
+        "fleet": fleet,
+        "router": router,
+        "map": map_,
+        "stations": [
+            {"id": s.id, "pose": list(s.pose), "docks": [list(d) for d in s.docks], "in_map": s.in_map}
+            for s in lay.stations
+        ],
+        "robots": [
+            {
+                "id": r.id,
+                "capabilities": r.capabilities,
+                "max_v": r.max_v,
+                "start": list(r.start),
+                "battery": msgspec.to_builtins(r.battery),
+            }
+            for r in lay.robots
+        ],
+        "tasks": [
+            {
+                "index": t.index,
+                "start": list(t.start),
+                "goal": list(t.goal),
+                "station": t.station,
+                "requirements": t.requirements,
+                "priority": t.priority,
+                "release_s": t.release_s,
+                "subtasks": msgspec.to_builtins(t.subtasks),
+            }
+            for t in lay.tasks
+        ],
+    }
+    path.write_text(json.dumps(doc, indent=2) + "\n")
 
 
 def write_events(path: Path, events: list[dict[str, Any]]) -> None:

@@ -6,7 +6,8 @@ from types import SimpleNamespace
 
 import pytest
 
-from fleet.chaos.harness import FaultSpecError, ProcessFault, check, double_holders, parse_spec
+from fleet.chaos.harness import check, double_holders
+from fleet.chaos.plan import FaultSpecError, ProcessFault, parse_spec
 
 
 def test_a_fault_spec_parses_into_message_and_process_faults():
@@ -47,24 +48,31 @@ def test_double_holders_allows_a_handover_but_not_two_holders():
     assert double_holders(both) == ["s1-0001: r1 and r2 both held it for 20.0 s from t=10.0"]
 
 
-def _runner(**overrides):
+def _records(**overrides):
+    """(run, chaos) as ``check`` reads them, with ``overrides`` on either."""
     claims = SimpleNamespace(intervals=lambda killed: {"s1-0001": [("r1", 0.0, 10.0)]})
-    base = {
+    run = {
         "task_ids": ["s1-0001", "s1-0002"],
-        "final": {"s1-0001": {"state": "completed", "reason": ""}, "s1-0002": {"state": "failed", "reason": "x"}},
         "obs": SimpleNamespace(events=[{"kind": "completed", "task_id": "s1-0001"}]),
+        "state": SimpleNamespace(crashes=[SimpleNamespace(name="robot@r1")]),
+    }
+    chaos = {
+        "final": {"s1-0001": {"state": "completed", "reason": ""}, "s1-0002": {"state": "failed", "reason": "x"}},
         "audit": {"s1": [{"task_id": "s1-0001", "state": "completed"}]},
         "claims": claims,
         "robot_killed_at": {},
         "restarts": [{"station": "s1", "before": ["s1-0001"], "after": ["s1-0001", "s1-0002"]}],
-        "state": SimpleNamespace(crashes=[SimpleNamespace(name="robot@r1")]),
         "killed": {"robot@r1"},
     }
-    return SimpleNamespace(**{**base, **overrides})
+    unknown = set(overrides) - set(run) - set(chaos)
+    assert not unknown, unknown
+    run.update((k, v) for k, v in overrides.items() if k in run)
+    chaos.update((k, v) for k, v in overrides.items() if k in chaos)
+    return SimpleNamespace(**run), SimpleNamespace(**chaos)
 
 
 def test_every_invariant_holds_for_a_clean_record():
-    assert [i.held for i in check(_runner())] == [True] * 5
+    assert [i.held for i in check(*_records())] == [True] * 5
 
 
 @pytest.mark.parametrize(
@@ -80,5 +88,5 @@ def test_every_invariant_holds_for_a_clean_record():
     ],
 )
 def test_each_invariant_breaks_when_its_record_says_so(overrides, broken):
-    held = [i.held for i in check(_runner(**overrides))]
+    held = [i.held for i in check(*_records(**overrides))]
     assert held == [i != broken for i in range(5)], held

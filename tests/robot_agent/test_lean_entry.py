@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from fleet.run.runner import _lean_robot
+from fleet.run.procs import lean_robot as _lean_robot
 from robot_agent.config import RobotConfig
 from robot_agent.options import parse, parser
 from tests.conftest import REPO, btfleet_cmd
