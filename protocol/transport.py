@@ -145,6 +145,36 @@ def open_session(settings: TransportSettings) -> zenoh.Session:
         raise TransportError(f"cannot open a Zenoh {settings.mode} session on {where}: {exc}") from exc
 
 
+def certificate_name_of(role: str, id_: str) -> str:
+    """The TLS certificate common name a member must show: its id, and ``world`` for the (one) world."""
+    return "world" if role == "world" else id_
+
+
+def check_certificate(settings: TransportSettings, role: str, id_: str) -> None:
+    """Refuse a process whose configured TLS certificate names someone else: the router would grant it
+    that identity's rights, and the mistake would show only at the first denied put."""
+    import ssl
+
+    fields = ("connect_certificate",) if settings.mode == "client" else ("connect_certificate", "listen_certificate")
+    cfg = settings._base_config() if settings.config_file else None
+    for name in fields if cfg is not None else ():
+        path = json.loads(cfg.get_json(f"transport/link/tls/{name}") or "null")
+        if not path:
+            continue
+        try:  # CPython's own PEM decoder (what getpeercert uses): no extra dependency in every process
+            subject = ssl._ssl._test_decode_cert(path)["subject"]  # type: ignore[attr-defined]
+        except (OSError, ssl.SSLError, ValueError, KeyError) as exc:
+            raise TransportError(f"cannot read the TLS certificate {path}: {exc}") from None
+        cn = next((v for rdn in subject for k, v in rdn if k == "commonName"), None)
+        expected = certificate_name_of(role, id_)
+        if cn != expected:
+            what = "name" if role == "world" else "--id"
+            raise TransportError(
+                f"TLS certificate {path} names {cn!r}, not this {role}'s {what} {expected!r}: "
+                "each process shows its own certificate (common name = its id)"
+            )
+
+
 @dataclass
 class Envelope:
     """One received message: its key, parsed key parts and decoded message.

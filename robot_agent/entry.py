@@ -73,7 +73,7 @@ def run_robot(
 
     from protocol.keys import KeyGrammarError, check_name
     from protocol.logs import setup_logging
-    from protocol.transport import TransportError, TransportSettings
+    from protocol.transport import TransportError, TransportSettings, check_certificate
 
     try:
         check_name("robot id", id_)
@@ -83,6 +83,11 @@ def run_robot(
         _fail(f"--cid-arch {cid_arch!r}: use default or paper")
     if tree is not None and not tree.is_file():
         _fail(f"--tree {tree}: no such file")
+    try:  # before anything heavy starts: another identity's certificate is refused at once
+        settings = TransportSettings.from_env(connect=connect, listen=listen, mode=mode, lease_ms=lease_ms)
+        check_certificate(settings, "robot", id_)
+    except TransportError as exc:
+        _fail(str(exc))
     setup_logging(f"robot {id_}", log_level, log_json)
 
     from .memory import limit_arenas
@@ -116,9 +121,7 @@ def run_robot(
         field_cache=field_cache or None,
     )
     try:
-        agent = RobotAgent(
-            config, TransportSettings.from_env(connect=connect, listen=listen, mode=mode, lease_ms=lease_ms)
-        )
+        agent = RobotAgent(config, settings)
     except TransportError as exc:
         _fail(str(exc))
     stop = threading.Event()

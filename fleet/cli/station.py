@@ -65,7 +65,7 @@ def station(
     """Run a station: task intake, auctions, charging docks and help calls, on a durable database."""
     from protocol.logs import setup_logging
     from protocol.messages import Pose
-    from protocol.transport import TransportError
+    from protocol.transport import TransportError, check_certificate
     from station.auctioneer import AuctionConfig
     from station.intake import IntakeError, parse_bounds
     from station.scenario import ScenarioError, load_tasks
@@ -110,7 +110,9 @@ def station(
             sync=sync,
         )
         preload = load_tasks(tasks_file) if tasks_file else []
-        server = StationServer(cfg, options.transport_settings(connect, listen, mode, lease_ms))
+        settings = options.transport_settings(connect, listen, mode, lease_ms)
+        check_certificate(settings, "station", id_)
+        server = StationServer(cfg, settings)
         if preload:
             server.preload(preload, tasks_file.name)
     except (IntakeError, ScenarioError, StoreError, TransportError) as exc:

@@ -54,7 +54,9 @@ def world(
     import importlib.util
     import math
 
+    from protocol.keys import WORLD_ID
     from protocol.logs import setup_logging
+    from protocol.transport import TransportError, check_certificate
     from world_server.maps import MapError, load_map
     from world_server.params import ParamError
     from world_server.server import ServerOptions, serve
@@ -77,8 +79,10 @@ def world(
         typer.echo("error: --ros2 needs the rosbags package: pip install 'btfleet[ros2]'", err=True)
         raise typer.Exit(2)
     try:
+        settings = options.transport_settings(connect, listen, mode)
+        check_certificate(settings, "world", WORLD_ID)
         wmap = load_map(map_)
-    except (MapError, ParamError) as exc:
+    except (MapError, ParamError, TransportError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
     params = wmap.params
@@ -87,7 +91,6 @@ def world(
     if lockstep_timeout is not None:
         params = dataclasses.replace(params, world=dataclasses.replace(params.world, lockstep_timeout=lockstep_timeout))
     world_ = World(wmap, seed=seed, params=params, obstacles=obstacles)
-    settings = options.transport_settings(connect, listen, mode)
     opts = ServerOptions(lockstep=lockstep, speed=speed or 1.0, expect=expect, max_steps=max_steps, duration=duration,
                          ros2=ros2, ros_domain=ros_domain)  # fmt: skip
     serve(world_, settings, fleet, opts)
