@@ -16,6 +16,7 @@ from fleet.cli import version as version_cli
 from fleet.cli import world as world_cli
 from fleet.cli.bt import app as bt_app
 from fleet.cli.cid import app as cid_app
+from fleet.cli.deploy import app as deploy_app
 from fleet.cli.map import app as map_app
 from fleet.cli.protocol import app as protocol_app
 
@@ -41,6 +42,7 @@ app.add_typer(experiment_cli.make_app(), name="experiment")
 app.command("dashboard")(dashboard_cli.dashboard)
 app.command("router")(router_cli.router)
 app.command("version")(version_cli.version)
+app.add_typer(deploy_app, name="deploy")
 
 
 def main() -> None:

@@ -1,0 +1,97 @@
+"""``btfleet deploy ...``: what a deployment needs besides the fleet file (``fleet.launch.acl``).
+
+``deploy acl FLEET.toml -o zenoh-router.json5`` writes the router configuration whose access control
+holds every member to its own keys; ``deploy members`` prints the certificate names to issue
+(``deploy/certs/make-test-certs.sh DIR $(btfleet deploy members FLEET.toml)``); ``deploy table``
+prints the permissions table of docs/security.md.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+app = typer.Typer(help="Deployment files generated from fleet files: router access control, certificates.")
+
+FleetFiles = Annotated[list[Path], typer.Argument(help="Fleet files (TOML) whose members get rights.")]
+Certs = Annotated[
+    str, typer.Option("--certs", help="Directory of ca.pem, router.pem and <name>.pem, as the processes see it.")
+]
+
+
+def _fail(message: str) -> typer.Exit:
+    typer.echo(f"error: {message}", err=True)
+    return typer.Exit(2)
+
+
+def _members(fleet_files: list[Path]):
+    from fleet.launch.acl import AclError, members
+    from fleet.launch.fleetfile import FleetFileError, load
+
+    try:
+        return members([load(f) for f in fleet_files])
+    except (FleetFileError, AclError) as exc:
+        raise _fail(str(exc)) from None
+
+
+@app.command("acl")
+def acl(
+    fleet_files: FleetFiles,
+    output: Annotated[Path, typer.Option("--output", "-o", help="Router configuration to write (JSON5).")],
+    certs: Certs = "deploy/certs",
+    listen: Annotated[
+        list[str] | None, typer.Option("--listen", help="Router endpoint (repeatable; default tls/127.0.0.1:7448).")
+    ] = None,
+    routers: Annotated[
+        list[str] | None, typer.Option("--router", help="Certificate name of a router (default router-a, router-b).")
+    ] = None,
+    operators: Annotated[
+        list[str] | None, typer.Option("--operator", help="May watch and submit tasks (default: operator).")
+    ] = None,
+    observers: Annotated[list[str] | None, typer.Option("--observer", help="May watch (default: observer).")] = None,
+    clients: Annotated[
+        Path | None, typer.Option("--clients", help="Also write DIR/<name>.json5 for each member, operator, observer.")
+    ] = None,
+) -> None:
+    """Write the Zenoh router configuration in which each fleet member may speak only as itself."""
+    from fleet.launch import acl as gen
+
+    found = _members(fleet_files)
+    routers, operators = routers or ["router-a", "router-b"], operators or ["operator"]
+    observers = observers or ["observer"]
+    try:
+        control = gen.access_control(found, routers=routers, operators=operators, observers=observers)
+    except gen.AclError as exc:
+        raise _fail(str(exc)) from None
+    for endpoint in listen or []:
+        if "/" not in endpoint:
+            raise _fail(f"--listen {endpoint!r} needs a protocol, e.g. tls/0.0.0.0:7448")
+    sources = ", ".join(str(f) for f in fleet_files)
+    try:
+        gen.write_json5(output, gen.router_config(control, certs, listen or ["tls/127.0.0.1:7448"]), sources)
+        written = [output]
+        for cn in [*dict.fromkeys(m.cn for m in found), *operators, *observers] if clients else []:
+            path = clients / f"{cn}.json5"
+            gen.write_json5(path, gen.client_config(cn, certs), sources)
+            written.append(path)
+    except OSError as exc:
+        raise _fail(f"cannot write {exc.filename}: {exc.strerror}") from None
+    names = ", ".join(dict.fromkeys(m.cn for m in found))
+    typer.echo(f"wrote {len(written)} file(s): {output}{f' and {clients}/' if clients else ''} (members: {names})")
+
+
+@app.command("members")
+def members(fleet_files: FleetFiles) -> None:
+    """Print the certificate name of each fleet member, one per line (the world's is ``world``)."""
+    for cn in dict.fromkeys(m.cn for m in _members(fleet_files)):
+        typer.echo(cn)
+
+
+@app.command("table")
+def table() -> None:
+    """Print the Markdown table of what each role may publish, read, answer, ask and watch."""
+    from fleet.launch.acl import permissions_table
+
+    typer.echo(permissions_table(), nl=False)
