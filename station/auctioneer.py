@@ -1,4 +1,4 @@
-"""The station's auctioneer: a deterministic state machine over simulated time (the seed's lost Algorithm 9).
+"""The station's auctioneer: a deterministic state machine over simulated time (the dissertation's lost Algorithm 9).
 
 It does no I/O and reads no clock. The server feeds it events in inbox order
 (clock ticks, submissions, bids, acknowledgements, liveliness, what other
@@ -32,7 +32,6 @@ from __future__ import annotations
 import contextlib
 import math
 from collections.abc import Iterator
-from dataclasses import dataclass, field
 
 import msgspec
 
@@ -41,7 +40,6 @@ from protocol.messages import (
     Award,
     AwardAck,
     Bid,
-    BidKind,
     RobotInfo,
     SubTask,
     TaskProgress,
@@ -49,189 +47,33 @@ from protocol.messages import (
     TaskStatus,
 )
 
+from . import joint
+from .ledger import Ledger
 from .records import HELD, TaskEntry, round_id
+from .rounds import Announce, AuctionConfig, Counters, Round, SendAward, parse_round
 
 
-@dataclass(frozen=True)
-class AuctionConfig:
-    """Auction timing in simulated seconds."""
-
-    #: Longest a round collects bids (Open-RMF: a fixed 2 s window; here an upper bound).
-    bid_window_s: float = 2.0
-    #: Re-announce a round this often while some expected robot has not answered (loss).
-    announce_retry_s: float = 0.5
-    #: Re-send an unacknowledged award this often ...
-    award_retry_s: float = 0.5
-    #: ... this many times in all before the next bidder gets it.
-    award_attempts: int = 10
-    #: Back-off after a round without a finite bid: base x 2^(k-1), capped.
-    backoff_base_s: float = 1.0
-    backoff_max_s: float = 30.0
-    #: Rounds that may run at once.
-    max_parallel: int = 8
-    #: Give a task up (failed) after this many rounds; 0 never gives up.
-    max_rounds: int = 0
-    #: How long another station's or a robot's word that a robot holds a task counts without a repeat.
-    busy_ttl_s: float = 10.0
-    #: After a restart, how long a holder may take to show up alive before its task is re-auctioned.
-    recover_grace_s: float = 2.0
-    #: Tasks a robot may hold at once: 1 under way + queue depth (robots queue one task: 2). 1 = one task.
-    robot_capacity: int = 2
-    #: Award rounds that close in the same step jointly (False: each round on its own, in order).
-    joint: bool = True
-
-    def backoff(self, no_bid_rounds: int) -> float:
-        return min(self.backoff_base_s * 2 ** max(0, no_bid_rounds - 1), self.backoff_max_s)
-
-
-# Effects -------------------------------------------------------------------------------------------
-@dataclass
-class Changed:
-    """Commit this record and an audit event with ``reason``, then publish ``status``.
-
-    ``status`` is the record as it was at the change; ``entry`` may have moved on since.
-    """
-
-    entry: TaskEntry
-    reason: str
-    status: TaskStatus
-
-
-@dataclass
-class Announce:
-    msg: AuctionAnnouncement
-
-
-@dataclass
-class SendAward:
-    msg: Award
-
-
-@dataclass
-class Publish:
-    """Publish a TaskStatus without a change: the authoritative answer to a stale report."""
-
-    msg: TaskStatus
-
-
-Effect = Changed | Announce | SendAward | Publish
-
-
-@dataclass
-class Round:
-    """One open round of one task: bids while collecting, then the award to one candidate at a time."""
-
-    task_id: str
-    round: int
-    deadline: float
-    announcement: AuctionAnnouncement | None = None
-    expected: frozenset[str] = frozenset()
-    bids: dict[str, Bid] = field(default_factory=dict)
-    last_announce: float = 0.0
-    #: Finite bids as (value, robot), best first, once the round closed.
-    ranking: list[tuple[float, str]] | None = None
-    declined: set[str] = field(default_factory=set)
-    candidate: str | None = None
-    value: float = 0.0
-    attempts: int = 0
-    last_sent: float = -math.inf
-
-    @property
-    def id(self) -> str:
-        return round_id(self.task_id, self.round)
-
-    @property
-    def collecting(self) -> bool:
-        return self.ranking is None
-
-
-@dataclass
-class Counters:
-    rounds: int = 0
-    awards_sent: int = 0
-    late_bids: int = 0
-    stale_acks: int = 0
-    stale_reports: int = 0
-    declines: int = 0
-    no_ack: int = 0
-    #: Robots' reports on tasks this station does not have.
-    unknown_reports: int = 0
-
-
-def parse_round(auction_id: str) -> tuple[str, int] | None:
-    """``s1-0007/r2`` -> (``s1-0007``, 2); None for anything else."""
-    task_id, sep, rnd = auction_id.rpartition("/r")
-    if not sep or not rnd.isdigit():
-        return None
-    return task_id, int(rnd)
-
-
-class Auctioneer:
+class Auctioneer(Ledger):
     """All tasks of one station and their open rounds; see the module docstring for the rules."""
 
     def __init__(self, station: str, config: AuctionConfig | None = None, entries: list[TaskEntry] = ()) -> None:
-        self.station = station
-        self.config = config or AuctionConfig()
-        self.tasks: dict[str, TaskEntry] = {e.id: e for e in entries}
-        #: robot -> ids of the tasks of ours it holds, oldest first: an index, kept by ``_change``.
-        self._held_by: dict[str, list[str]] = {}
-        for e in sorted(self.tasks.values(), key=lambda e: e.updated):
-            if e.held and e.robot:
-                self._held_by.setdefault(e.robot, []).append(e.id)
-        #: Ids of the queued tasks: another index kept by ``_change``, so a bid costs no scan of all tasks.
-        self._queued: set[str] = {e.id for e in self.tasks.values() if e.state == TaskState.QUEUED}
+        super().__init__(station, config, entries)
         self.rounds: dict[str, Round] = {}
         self.alive: set[str] = set()
-        #: Tasks not ours that another station, or the robot itself, reports a robot holding:
-        #: robot -> {task id: when heard}. Owners repeat it, so a lost "completed" ages out.
-        self.busy_elsewhere: dict[str, dict[str, float]] = {}
-        #: robot -> when its plan last changed (it accepted a task): bids stamped before are stale.
-        self.plan_changed: dict[str, float] = {}
         #: Tasks that lost a joint round: announced again once no award of ours is in flight.
         self._rematch: set[str] = set()
         #: Robots calling for help: not expected to bid, never awarded.
         self.distressed: set[str] = set()
-        self.now: float | None = None
         #: Lockstep: inputs are acted on this long after their stamp, so deadlines wait as long.
         self.lag = 0.0
         #: Holders not yet seen alive after a restart, and until when they may appear.
         self.unconfirmed: set[str] = set()
         self.grace_until: float | None = None
         self.counters = Counters()
-        self._out: list[Effect] = []
         #: Inside ``batch()``: events are taken in, decisions wait for the end of the batch.
         self._batching = 0
 
     # Reading -----------------------------------------------------------------------------------------
-    def take(self) -> list[Effect]:
-        """The effects produced since the last call, in order."""
-        out, self._out = self._out, []
-        return out
-
-    @property
-    def t(self) -> float:
-        return self.now if self.now is not None else 0.0
-
-    def holder_of(self, robot: str) -> TaskEntry | None:
-        """The (first) task of ours that ``robot`` holds, if any."""
-        held = self._held_by.get(robot)
-        return self.tasks[held[0]] if held else None
-
-    def held_by(self, robot: str) -> list[TaskEntry]:
-        """Every task of ours that ``robot`` holds, oldest first."""
-        return [self.tasks[t] for t in self._held_by.get(robot, ())]
-
-    def load(self, robot: str) -> int:
-        """Tasks ``robot`` holds as far as we know: ours, and others' heard of recently."""
-        heard = self.busy_elsewhere.get(robot, {})
-        ttl = self.config.busy_ttl_s
-        others = sum(1 for task, t in heard.items() if task not in self.tasks and self.t - t <= ttl)
-        return len(self._held_by.get(robot, ())) + others
-
-    def is_busy(self, robot: str) -> bool:
-        """No room for another task (``robot_capacity``)."""
-        return self.load(robot) >= max(1, self.config.robot_capacity)
-
     def queued(self) -> int:
         """Tasks waiting for a robot: queued, or in an open round."""
         return len(self._queued) + len(self.rounds)
@@ -326,7 +168,7 @@ class Auctioneer:
         rnd = self.rounds.get(entry.id)
         if rnd is not None and rnd.round == ack.round and rnd.candidate == ack.robot and not rnd.collecting:
             if ack.accept:
-                self.plan_changed[ack.robot] = max(self.plan_changed.get(ack.robot, -math.inf), ack.t)
+                self._plan_changed_at(ack.robot, ack.t)
                 self._assigned(entry, rnd, ack.robot)
             else:
                 self.counters.declines += 1
@@ -350,22 +192,14 @@ class Auctioneer:
         if status.station == self.station and role == "station":
             return
         if status.robot and status.task_id not in self.tasks:
-            heard = self.busy_elsewhere.setdefault(status.robot, {})
-            if status.state in HELD:
-                heard[status.task_id] = self.t
-            else:
-                heard.pop(status.task_id, None)
+            self._heard_holding(status.robot, status.task_id, status.state in HELD)
         if role == "robot" and status.task_id in self.tasks and status.robot:
             self._report(status.task_id, status.robot, status.round, status.state, None, status.reason)
         self._pump()
 
     def robot_info(self, info: RobotInfo) -> None:
         """What a robot says of itself: the task it is committed to and the one queued after it, if any."""
-        tasks = {t for t in (info.committed_task, getattr(info, "queued_task", None)) if t and t not in self.tasks}
-        before = self.busy_elsewhere.get(info.robot, {})
-        if set(before) != tasks:
-            self.plan_changed[info.robot] = max(self.plan_changed.get(info.robot, -math.inf), info.t)
-        self.busy_elsewhere[info.robot] = dict.fromkeys(tasks, self.t)
+        self._heard_robot(info)
         self._pump()
 
     def transfer_announced(self, ann: AuctionAnnouncement, robot: str) -> None:
@@ -455,11 +289,6 @@ class Auctioneer:
     def _everyone_answered(self, rnd: Round) -> bool:
         return bool(rnd.bids) and not self._waiting(rnd)
 
-    def _valid_bids(self, rnd: Round) -> list[tuple[float, str]]:
-        """Finite bids, best first, without those made before the bidder's plan changed."""
-        finite = [b for b in rnd.bids.values() if b.kind == BidKind.BID and math.isfinite(b.value)]
-        return sorted((b.value, b.robot) for b in finite if b.t > self.plan_changed.get(b.robot, -math.inf))
-
     def _close_all(self, closing: list[Round]) -> None:
         """Close the rounds due now; award them jointly (``joint``) or each on its own, in order."""
         closing.sort(key=lambda r: (-self.tasks[r.task_id].priority, self.tasks[r.task_id].seq))
@@ -468,51 +297,27 @@ class Auctioneer:
                 self._close(rnd)
             return
         for rnd in closing:
-            rnd.ranking = self._valid_bids(rnd)
-        order = {rnd.task_id: i for i, rnd in enumerate(closing)}
-        reach = self._reach_keys(closing)
-        pairs = sorted((reach(rnd, robot, v), v, order[rnd.task_id], robot, rnd) for rnd in closing
-                       for v, robot in rnd.ranking)  # fmt: skip
-        taken: set[str] = set()
-        won: dict[str, str] = {}
-        for _k, _v, _i, robot, rnd in pairs:
-            if rnd.task_id in won or robot in taken or not self._eligible(rnd, robot):
-                continue
-            won[rnd.task_id] = robot
-            taken.add(robot)
+            rnd.ranking = rnd.valid_bids(self.plan_changed)
+        won = joint.winners(closing, self._eligible)
         for rnd in closing:
             robot = won.get(rnd.task_id)
             if robot is not None:
                 rnd.ranking = [x for x in rnd.ranking if x[1] == robot] + [x for x in rnd.ranking if x[1] != robot]
                 self._award_next(rnd, "")
-            elif rnd.ranking or self._stale_only(rnd):
+            elif rnd.ranking or rnd.had_finite_bids():
                 self._rematch_later(rnd, "its bidders went to other rounds" if rnd.ranking else "stale bids only")
             else:
                 self._no_bid(self.tasks[rnd.task_id], rnd)
 
-    @staticmethod
-    def _reach_keys(closing: list[Round]):
-        """What orders the pairs of a joint close: the predicted minutes until the robot reaches the task's
-        start (the rest of its current task, then the first leg of its BID), when every bid carries its
-        legs. A task's own legs are the same whoever does it, so they should not decide between tasks;
-        within one task this ranks robots as their BIDs do. Without legs: the BID."""
-        bids = [rnd.bids[robot] for rnd in closing for _v, robot in rnd.ranking]
-        if not bids or not all(b.evaluations for b in bids):
-            return lambda rnd, robot, value: value
-        return lambda rnd, robot, value: rnd.bids[robot].dT_before_min + rnd.bids[robot].evaluations[0].dT
-
     def _close(self, rnd: Round) -> None:
-        rnd.ranking = self._valid_bids(rnd)
+        rnd.ranking = rnd.valid_bids(self.plan_changed)
         if not rnd.ranking:
-            if self._stale_only(rnd):
+            if rnd.had_finite_bids():  # but none valid: stale bids only
                 self._rematch_later(rnd, "stale bids only")
             else:
                 self._no_bid(self.tasks[rnd.task_id], rnd)
             return
         self._award_next(rnd, "")
-
-    def _stale_only(self, rnd: Round) -> bool:
-        return any(b.kind == BidKind.BID and math.isfinite(b.value) for b in rnd.bids.values())
 
     def _rematch_later(self, rnd: Round, why: str) -> None:
         """Announce the task again without back-off, once the awards in flight are answered."""
@@ -673,39 +478,6 @@ class Auctioneer:
             return
         new_state = state if state in (TaskState.UNDERWAY, TaskState.TRANSFERRING) else TaskState.ASSIGNED
         self._change(entry, new_state, why)
-
-    def _take_body(self, entry: TaskEntry, body: list[SubTask] | None) -> bool:
-        """Adopt the robot's done flags (done stays done); True when more sub-tasks are done now."""
-        if not body or len(body) != len(entry.task.body):
-            return False
-        merged = [
-            msgspec.structs.replace(mine, done=True) if theirs.done and not mine.done else mine
-            for mine, theirs in zip(entry.task.body, body, strict=True)
-        ]
-        done = sum(s.done for s in merged)
-        if done == entry.done_subtasks:
-            return False
-        entry.task = msgspec.structs.replace(entry.task, body=merged)
-        entry.done_subtasks, entry.progress = done, done / len(merged)
-        return True
-
-    def _stale(self, entry: TaskEntry) -> None:
-        self._out.append(Publish(entry.status(self.station, self.t)))
-
-    def _change(self, entry: TaskEntry, state: TaskState, reason: str) -> None:
-        entry.state, entry.reason, entry.updated = state, reason, self.t
-        for robot, held in list(self._held_by.items()):
-            if entry.id in held and (robot != entry.robot or not entry.held):
-                held.remove(entry.id)
-                if not held:
-                    del self._held_by[robot]
-        if entry.held and entry.robot and entry.id not in self._held_by.get(entry.robot, ()):
-            self._held_by.setdefault(entry.robot, []).append(entry.id)
-        if state == TaskState.QUEUED:
-            self._queued.add(entry.id)
-        else:
-            self._queued.discard(entry.id)
-        self._out.append(Changed(entry, reason, entry.status(self.station, self.t)))
 
     # Restart -----------------------------------------------------------------------------------------
     def recover(self, alive: set[str]) -> None:

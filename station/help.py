@@ -1,4 +1,4 @@
-"""Help calls (seed 3.2.1): recorded with position and reason; the first of a run triggers reassignment.
+"""Help calls (dissertation 3.2.1): recorded with position and reason; the first of a run triggers reassignment.
 
 A robot repeats its help call while it needs help; repeats raise the count of
 the open record. The record is resolved when the robot is seen working again

@@ -43,28 +43,16 @@ from protocol.messages import (
 )
 from protocol.transport import Envelope, LivelinessChange, Node, TransportSettings
 
-from .auctioneer import Announce, AuctionConfig, Auctioneer, Changed, Publish, SendAward
+from .auctioneer import Auctioneer
 from .docks import Docks, ring
 from .help import HelpDesk
 from .intake import Area, Bounds, IntakeError, build_task, check
 from .records import Event, TaskEntry
+from .refusals import Refusals, sender_problem
+from .rounds import Announce, AuctionConfig, Changed, Publish, SendAward
 from .store import Store
 
 log = logging.getLogger("btfleet.station")
-#: Log the first this-many refusals of each kind, then every hundredth.
-LOG_FIRST = 10
-#: The field of each message a robot or station sends that names its sender: it must be the key's speaker.
-SENDER_FIELD = {
-    ("robot", "bid"): "robot",
-    ("robot", "ack"): "robot",
-    ("robot", "progress"): "robot",
-    ("robot", "dock_request"): "robot",
-    ("robot", "help"): "robot",
-    ("robot", "info"): "robot",
-    ("robot", "task_status"): "robot",
-    ("robot", "announce"): "auctioneer",
-    ("station", "task_status"): "station",
-}
 
 
 @dataclass
@@ -110,7 +98,7 @@ class StationServer:
         self._info_at = -1e18
         self._status_at = 0.0
         #: Inputs refused after decoding (impersonation, wrong station), by "<topic>: <reason>".
-        self.refused: collections.Counter[str] = collections.Counter()
+        self.refused = Refusals(log)
         self._declare()
         self._recover()
 
@@ -215,9 +203,9 @@ class StationServer:
         msg, parts = item.msg, item.parts
         topic = parts.topic
         a = self.auction
-        problem = self._sender_problem(item)
+        problem = sender_problem(item, self.cfg.id)
         if problem:
-            self._refuse(topic.name, *problem)
+            self.refused.add(topic.name, *problem)
             return
         if topic is keys.CLOCK:
             self.roster.clock(msg)
@@ -251,28 +239,10 @@ class StationServer:
         elif topic is keys.WORLD_EVENT and msg.kind == WorldEventKind.UNDOCKED:
             self._undocked(msg.robot)
 
-    def _sender_problem(self, item: Envelope) -> tuple[str, str] | None:
-        """(kind, text) when a message claims a sender other than its key's speaker, or is for another station."""
-        msg, parts = item.msg, item.parts
-        field_name = SENDER_FIELD.get((parts.role, parts.topic.name))
-        claimed = getattr(msg, field_name, None) if field_name else None
-        if field_name and claimed is not None and claimed != parts.speaker:
-            return "impersonation", f"{parts.role} {parts.speaker!r} sent a {type(msg).__name__} as {claimed!r}"
-        if parts.topic is keys.DOCK_REQUEST and msg.station != self.cfg.id:
-            return "wrong station", f"dock request for station {msg.station!r} sent to {self.cfg.id}"
-        return None
-
-    def _refuse(self, topic: str, kind: str, text: str) -> None:
-        where = f"{topic}: {kind}"
-        self.refused[where] += 1
-        n = self.refused[where]
-        if n <= LOG_FIRST or n % 100 == 0:
-            log.warning("refused %s (%d %s so far)", text, n, where)
-
     def rejected(self) -> dict[str, int]:
         """Every input refused so far, by "<topic>: <reason>": undecodable, impersonating, stale or unknown."""
         c = self.auction.counters
-        out = {**self.node.inbox.rejected, **self.refused}
+        out = {**self.node.inbox.rejected, **self.refused.counts}
         for name, count in (
             ("bid: late or unknown round", c.late_bids),
             ("ack: stale or unknown round", c.stale_acks),

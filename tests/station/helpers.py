@@ -10,8 +10,8 @@ from protocol import keys
 from protocol.keys import WORLD_ID
 from protocol.messages import Clock, Point, Pose, TaskList, TaskQuery, TaskRecord, TaskSubmission
 from protocol.transport import Node, TransportSettings
-from station.auctioneer import AuctionConfig
 from station.intake import Bounds
+from station.rounds import AuctionConfig
 from station.server import StationConfig, StationServer
 
 BOUNDS = Bounds(-20, -20, 20, 20)

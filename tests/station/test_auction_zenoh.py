@@ -71,7 +71,7 @@ def test_tie_goes_to_the_lower_robot_id(world):
 
 
 def test_early_close_once_every_live_robot_answered(world):
-    from station.auctioneer import AuctionConfig
+    from station.rounds import AuctionConfig
 
     b1, _ = world.bidder("r1", 1.0), world.bidder("r2", 2.0)
     world.station(auction=AuctionConfig(bid_window_s=600.0))  # a window nobody waits out

@@ -19,8 +19,9 @@ from protocol.messages import (
     TaskState,
     TaskStatus,
 )
-from station.auctioneer import Announce, AuctionConfig, Auctioneer, Changed, Publish, SendAward
+from station.auctioneer import Auctioneer
 from station.records import TaskEntry
+from station.rounds import Announce, AuctionConfig, Changed, Publish, SendAward
 
 CFG = AuctionConfig(bid_window_s=2.0, award_retry_s=0.5, award_attempts=3, backoff_base_s=1.0, backoff_max_s=8.0)
 
