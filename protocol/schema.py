@@ -16,17 +16,49 @@ import msgspec
 from .messages import MESSAGES, SCHEMA_MAJOR, SCHEMA_MINOR
 
 SCHEMA_DIR = Path(__file__).with_name("schemas")
+#: The dialect of every schema: msgspec writes 2020-12 (``$defs``, ``prefixItems``).
+DIALECT = "https://json-schema.org/draft/2020-12/schema"
 INFINITY_NOTE = (
-    "msgpack on the wire carries IEEE floats, so an infinite BID is sent as +inf. JSON exports write "
-    'non-finite floats as the strings "Infinity", "-Infinity" and "NaN".'
+    "msgpack on the wire carries IEEE floats, so an infinite BID is sent as +inf. JSON exports "
+    '(protocol.codec.to_jsonable) write non-finite floats as the strings "Infinity", "-Infinity" and '
+    '"NaN"; a number field that can hold one says so with anyOf [number, enum of those strings].'
 )
+_NUMBER_KEYS = ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum", "multipleOf")
 
 
 def message_schema(msg_type: type) -> dict[str, Any]:
-    """The JSON Schema of one message, with the schema version and the infinity rule stated."""
-    schema = msgspec.json.schema(msg_type)
+    """The JSON Schema of one message, with its dialect, the schema version and the infinity rule stated."""
+    schema = _with_non_finite(msgspec.json.schema(msg_type))
+    schema["$schema"] = DIALECT
     schema["$comment"] = f"btfleet protocol {SCHEMA_MAJOR}.{SCHEMA_MINOR}. {INFINITY_NOTE}"
     return schema
+
+
+def non_finite_names(node: dict[str, Any]) -> list[str]:
+    """The non-finite values a ``number`` schema lets through, as ``to_jsonable`` names them.
+
+    msgspec checks bounds with IEEE comparisons: no upper bound lets +inf through, no lower bound -inf,
+    and NaN passes only a float with no bound at all.
+    """
+    upper = "maximum" in node or "exclusiveMaximum" in node
+    lower = "minimum" in node or "exclusiveMinimum" in node
+    names = [] if upper else ["Infinity"]
+    names += [] if lower else ["-Infinity"]
+    return names + ([] if upper or lower else ["NaN"])
+
+
+def _with_non_finite(node: Any) -> Any:
+    """Every ``number`` that can be non-finite becomes ``anyOf [number, enum of its JSON names]``."""
+    if isinstance(node, list):
+        return [_with_non_finite(v) for v in node]
+    if not isinstance(node, dict):
+        return node
+    node = {k: _with_non_finite(v) for k, v in node.items()}
+    if node.get("type") != "number" or not non_finite_names(node):
+        return node
+    number = {"type": "number", **{k: node.pop(k) for k in _NUMBER_KEYS if k in node}}
+    del node["type"]
+    return {**node, "anyOf": [number, {"enum": non_finite_names(number)}]}
 
 
 def all_schemas() -> dict[str, dict[str, Any]]:
