@@ -6,6 +6,9 @@ Announcements and awards are queued as they are drained from the inbox and decid
   announcement with its BID from the CID (three chained evaluations), or an explicit CANNOT bid
   with the reason when the BID is infinite; it accepts the first acceptable award, acknowledges it
   and commits, and declines the others.
+Both return what they accepted (``Commit``, ``Enqueue``) for the agent to apply; within one call the bidder
+counts its own acceptances, so a second award of the same step sees the first one taken.
+
 * ``flush`` (after every tick) answers what NegotiateTask did not see this tick, because the robot is
   committed or calling for help: CANNOT bids and declined awards, each with its reason. A committed robot
   with an empty queue (queue depth 1, like Open-RMF's task queues) instead bids for a station's task to
@@ -20,14 +23,17 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass
 
 from protocol import keys
 from protocol.messages import AuctionAnnouncement, Award, AwardAck, Bid, BidKind, GoTo, Pose, Task
 
 from .bt import SUCCESS
 from .cid.bidding import BidResult
-from .executor import Assignment
+from .context import Assignment, Outbox, RobotContext, RouteLeg
+from .decisions import Commit, Decision, Enqueue, Outcome
+from .robot_cid import RobotCID
 
 log = logging.getLogger("btfleet.robot.bidder")
 
@@ -38,52 +44,75 @@ HOLD_S = 0.5
 
 
 @dataclass
+class _Held:
+    """What the robot holds while the bidder decides: the context's, plus what it accepted in this call."""
+
+    assignment: Assignment | None
+    queued: Assignment | None
+    won: list[Decision]
+
+
 class Bidder:
-    agent: object
-    pending: list[tuple[AuctionAnnouncement, str]] = field(default_factory=list)
-    awards: list[Award] = field(default_factory=list)
-    #: auction id -> (announcement, our Bid, the CID result, the task the bid was chained after or None)
-    answered: dict[str, tuple[AuctionAnnouncement, Bid, BidResult | None, str | None]] = field(default_factory=dict)
-    #: auction id -> (accepted, reason)
-    decided: dict[str, tuple[bool, str]] = field(default_factory=dict)
-    #: auction id -> when its award first came (an award held back waits at most HOLD_S)
-    _award_seen: dict[str, float] = field(default_factory=dict)
-    bids_sent: int = 0
+    """Answers announcements with bids and awards with acknowledgements; one instance per robot.
+
+    ``speed`` is the CID's V (the cruising speed), ``route_leg`` the rest of the current task's route and
+    the path being followed on it, ``keep_alive`` the lockstep Keep-alive between the parts of a long step.
+    """
+
+    def __init__(self, ctx: RobotContext, cid: RobotCID, out: Outbox, *, speed: Callable[[], float],
+                 route_leg: Callable[[], RouteLeg], keep_alive: Callable[[], object]) -> None:  # fmt: skip
+        self.ctx = ctx
+        self.cid = cid
+        self.out = out
+        self.speed = speed
+        self.route_leg = route_leg
+        self.keep_alive = keep_alive
+        self.pending: list[tuple[AuctionAnnouncement, str]] = []
+        self.awards: list[Award] = []
+        #: auction id -> (announcement, our Bid, the CID result, the task the bid was chained after or None)
+        self.answered: dict[str, tuple[AuctionAnnouncement, Bid, BidResult | None, str | None]] = {}
+        #: auction id -> (accepted, reason)
+        self.decided: dict[str, tuple[bool, str]] = {}
+        #: auction id -> when its award first came (an award held back waits at most HOLD_S)
+        self._award_seen: dict[str, float] = {}
+        self.bids_sent = 0
 
     # Inbox -----------------------------------------------------------------------------------------
     def on_announce(self, ann: AuctionAnnouncement, role: str) -> None:
-        if ann.auctioneer == self.agent.id:
+        if ann.auctioneer == self.ctx.id:
             return
         self.pending.append((ann, role))
 
     def on_award(self, award: Award) -> None:
-        if award.robot == self.agent.id:
+        if award.robot == self.ctx.id:
             self.awards.append(award)
 
     # NegotiateTask -----------------------------------------------------------------------------------
-    def negotiate(self) -> int:
+    def negotiate(self) -> Outcome:
         """Bid on what was announced, take the best acceptable award. Always SUCCESS (seed 3.2.1).
 
         An award is held back (not answered) for up to ``HOLD_S`` while a round we bid better for is still
         open: stations close a step or two apart, and the robot should take its best task, not the first.
         """
         anns = self._take_announcements()
-        self.agent.cid.prefetch(
-            [(a.task.start.x, a.task.start.y) for a, _role in anns if a.auction_id not in self.answered]
-        )
+        self.cid.prefetch([(a.task.start.x, a.task.start.y) for a, _role in anns if a.auction_id not in self.answered])
         for ann, _role in anns:
             self._answer(ann, None)
-        held = []
+        held = self._held()
+        kept = []
         for award in self._take_awards():
-            if self.agent.assignment is None and self._better_pending(award):
-                held.append(award)
+            if held.assignment is None and self._better_pending(award):
+                kept.append(award)
             else:
-                self._decide(award, None)
-        self.awards = held + self.awards
-        return SUCCESS
+                self._decide(award, None, held)
+        self.awards = kept + self.awards
+        return Outcome(SUCCESS, tuple(held.won))
+
+    def _held(self) -> _Held:
+        return _Held(self.ctx.assignment, self.ctx.queued, [])
 
     def _better_pending(self, award: Award) -> bool:
-        ag = self.agent
+        ag = self.ctx
         first = self._award_seen.setdefault(award.auction_id, ag.now)
         if award.auction_id in self.decided or ag.now - first >= HOLD_S:
             return False
@@ -96,31 +125,28 @@ class Bidder:
                 return True
         return False
 
-    def flush(self, why: str, helping: bool = False) -> None:
+    def flush(self, why: str, helping: bool = False, queue_open: bool = False) -> Outcome:
         """Answer what the tree did not negotiate this tick: CANNOT bids and declines with ``why``.
 
-        While calling for help the robot stays silent to announcements: stations take any bid as a sign
-        that it works again (docs/station.md, robot flow 8). Awards are still declined.
+        ``queue_open``: committed to a task it can finish, with room in its queue, so it bids for a station's
+        next task after the current one. While calling for help the robot stays silent to announcements:
+        stations take any bid as a sign that it works again (docs/station.md, robot flow 8). Awards are
+        still declined.
         """
-        queue = self._queue_open() and not helping
+        queue = queue_open and not helping
         for ann, role in self._take_announcements():
             if queue and role == "station":
-                self._answer(ann, None, after=self.agent.assignment)
+                self._answer(ann, None, after=self.ctx.assignment)
             elif not helping:
                 self._answer(ann, why)
+        held = self._held()
         for award in self._take_awards():
-            self._decide(award, None if queue and self._chained_on_current(award) else why)
+            self._decide(award, None if queue and self._chained_on_current(award, held) else why, held)
+        return Outcome(SUCCESS, tuple(held.won))
 
-    def _queue_open(self) -> bool:
-        """Committed to a task it can finish, with room in its queue: it may bid for the next one."""
-        ag = self.agent
-        a = ag.assignment
-        return (a is not None and a.task is not None and ag.queue_depth > 0 and ag.queued is None
-                and ag.transfer.round is None and ag._cannot_continue != a.auction_id)  # fmt: skip
-
-    def _chained_on_current(self, award: Award) -> bool:
+    def _chained_on_current(self, award: Award, held: _Held) -> bool:
         seen = self.answered.get(award.auction_id)
-        a = self.agent.assignment
+        a = held.assignment
         return seen is not None and a is not None and seen[3] == a.auction_id and seen[1].kind == BidKind.BID
 
     def _take_announcements(self):
@@ -146,7 +172,7 @@ class Bidder:
     # Bids -------------------------------------------------------------------------------------------
     def _answer(self, ann: AuctionAnnouncement, busy: str | None, after=None) -> None:
         """Bid from the pose (free), chained ``after`` the current assignment (queueing), or CANNOT (``busy``)."""
-        ag = self.agent
+        ag = self.ctx
         before = self.answered.get(ann.auction_id)
         basis = after.auction_id if after is not None else None
         if before is not None and ((busy is None and before[3] == basis) or before[1].kind == BidKind.CANNOT):
@@ -155,7 +181,7 @@ class Bidder:
         if ag.now > ann.deadline:
             log.debug("ignoring %s: its deadline %.2f has passed", ann.auction_id, ann.deadline)
             return
-        pose = ag.platform.pose()
+        pose = ag.body.pose()
         battery = ag.battery()
         result = None
         h = ann.task
@@ -167,10 +193,10 @@ class Bidder:
             value, kind, reason, evaluations = math.inf, BidKind.CANNOT, busy, []
         else:
             if after is not None:
-                route, first = ag.remaining_route_leg()
-                result = ag.cid.bid_after(route, battery, start, goal, h.requirements, first, ag.speed())
+                route, first = self.route_leg()
+                result = self.cid.bid_after(route, battery, start, goal, h.requirements, first, self.speed())
             else:
-                result = ag.cid.bid((pose.x, pose.y), battery, start, goal, h.requirements, ag.speed())
+                result = self.cid.bid((pose.x, pose.y), battery, start, goal, h.requirements, self.speed())
             value, kind, reason = result.value, result.kind, result.reason
             evaluations = result.evaluations if result.legs and math.isfinite(result.dB) else []
             if evaluations:
@@ -197,51 +223,53 @@ class Bidder:
         self._send(ann, bid)
 
     def _send(self, ann: AuctionAnnouncement, bid: Bid) -> None:
-        self.agent.node.publish(keys.BID, bid, subject=ann.auctioneer)
+        self.out.publish(keys.BID, bid, subject=ann.auctioneer)
         self.bids_sent += 1
-        self.agent.keep_alive()  # a burst of bids can outlast the world's patience with a silent robot
+        self.keep_alive()  # a burst of bids can outlast the world's patience with a silent robot
 
     # Awards -----------------------------------------------------------------------------------------
-    def _decide(self, award: Award, busy: str | None) -> None:
-        ag = self.agent
+    def _decide(self, award: Award, busy: str | None, held: _Held) -> None:
+        """Accept (into ``held``) or decline ``award``, and acknowledge it; a repeat gets the same answer."""
         before = self.decided.get(award.auction_id)
-        a = ag.assignment
+        a = held.assignment
         if before is not None:
-            q = ag.queued
+            q = held.queued
             still = before[0] and any(x is not None and x.auction_id == award.auction_id for x in (a, q))
             self._ack(award, still, before[1] if not still else "")
             return
-        why = self._refusal(award, busy)
+        why = self._refusal(award, busy, held)
         accept = why is None
         self.decided[award.auction_id] = (accept, why or "")
         self._award_seen.pop(award.auction_id, None)
         while len(self.decided) > MEMORY:
             self.decided.pop(next(iter(self.decided)))
-        if accept and ag.assignment is not None:
-            ag.enqueue(self._assignment(award))
-            log.info("won %s (BID %.4g), queued after %s", award.auction_id, award.value, ag.assignment.task_id)
+        if accept and a is not None:
+            held.queued = self._assignment(award)
+            held.won.append(Enqueue(held.queued))
+            log.info("won %s (BID %.4g), queued after %s", award.auction_id, award.value, a.task_id)
         elif accept:
-            ag.commit(self._assignment(award))
+            held.assignment = self._assignment(award)
+            held.won.append(Commit(held.assignment))
             log.info("won %s (BID %.4g)", award.auction_id, award.value)
         else:
             log.info("declined %s: %s", award.auction_id, why)
         self._ack(award, accept, why or "")
 
-    def _refusal(self, award: Award, busy: str | None) -> str | None:
-        ag = self.agent
+    def _refusal(self, award: Award, busy: str | None, held: _Held) -> str | None:
         if busy is not None:
             return busy
         seen = self.answered.get(award.auction_id)
-        if ag.assignment is not None and ag.queued is not None:
-            return f"already committed to {ag.assignment.task_id} and {ag.queued.task_id}"
-        if ag.assignment is not None and not self._chained_on_current(award):
-            return f"already committed to {ag.assignment.task_id} (the bid was not made after it)"
+        a, q = held.assignment, held.queued
+        if a is not None and q is not None:
+            return f"already committed to {a.task_id} and {q.task_id}"
+        if a is not None and not self._chained_on_current(award, held):
+            return f"already committed to {a.task_id} (the bid was not made after it)"
         if seen is not None and seen[1].kind == BidKind.CANNOT:
             return f"bid CANNOT for it: {seen[1].reason}"
         return None
 
     def _assignment(self, award: Award) -> Assignment:
-        ag = self.agent
+        ag = self.ctx
         seen = self.answered.get(award.auction_id)
         ann = seen[0] if seen else None
         task = getattr(award, "task", None)  # stations send the task with the award
@@ -263,7 +291,7 @@ class Bidder:
         )
 
     def _ack(self, award: Award, accept: bool, reason: str) -> None:
-        ag = self.agent
+        ag = self.ctx
         ack = AwardAck(auction_id=award.auction_id, round=award.round, robot=ag.id, accept=accept, reason=reason,
                        t=ag.now)  # fmt: skip
-        ag.node.publish(keys.AWARD_ACK, ack, subject=award.auctioneer)
+        self.out.publish(keys.AWARD_ACK, ack, subject=award.auctioneer)

@@ -5,7 +5,8 @@ sees near the robot as blocked for the planner, so the new path goes around it. 
 replans toward the same goal stays blocked for ``block_memory_s``: a robot that forgot it would swing
 between two gaps of a row of parked robots, each gap blocked only while the robot stood at it. If
 nothing is found the remembered blocks, then all dynamic blocks, are dropped and the plan tried again.
-After ``max_failures`` plans in a row find nothing, the drive fails.
+After ``max_failures`` plans in a row find nothing, the drive fails. ``Steering`` is how the skills use it:
+one step toward a goal, and the command that step wants.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import numpy as np
 
 from protocol.messages import Pose, RangeScan
 
+from .context import RobotContext
 from .motion import MotionLimits, PathFollower
 from .planning.planner import scan_hits
 from .tracks import Tracker
@@ -220,3 +222,27 @@ class Driver:
             self.stop()
             return DriveStep(failed=True, reason=f"no path to ({goal[0]:.2f}, {goal[1]:.2f})")
         return DriveStep()
+
+
+class Steering:
+    """This step's velocity command: driving toward a goal with the ``Driver``, or standing (the default).
+
+    The executor (GoTo, Handover), the recharger (to a dock) and the help signal (stand still) steer
+    through it; the agent sends ``cmd`` once the tree has been ticked and resets it every step.
+    """
+
+    def __init__(self, driver: Driver, ctx: RobotContext) -> None:
+        self.driver = driver
+        self.ctx = ctx
+        self.cmd: tuple[float, float] = (0.0, 0.0)
+
+    def toward(self, goal: Point, tolerance: float | None = None) -> DriveStep:
+        """Drive to ``goal`` for one step (planning first when it is new); the command becomes ``cmd``."""
+        self.driver.go(goal, tolerance)
+        st = self.ctx.body.state
+        step = self.driver.step(st.pose, (st.velocity.v, st.velocity.w), st.scan, self.ctx.now, self.ctx.dt)
+        self.cmd = (step.v, step.w)
+        return step
+
+    def stop(self) -> None:
+        self.driver.stop()

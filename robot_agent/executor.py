@@ -8,14 +8,15 @@ virtual task to the task start, then the real task to its end; NotifyFinish stor
 reports completion, re-sent until the owner confirms it.
 
 The robot drops its task when the owner's ``TaskStatus`` names someone else (or queues it again) at its
-round or later: the station's record is the authority (design note 4).
+round or later: the station's record is the authority (design note 4). Freeing the robot (``Release``),
+dropping the queued task and what it carries are decisions returned for the agent to apply.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import msgspec
 
@@ -35,8 +36,10 @@ from protocol.messages import (
 )
 
 from .bt import FAILURE, RUNNING, SUCCESS
-from .cid.bidding import BidResult
-from .robot_cid import Leg
+from .context import Assignment, Outbox, RobotContext
+from .decisions import Carry, Decision, DropQueued, Outcome, Release
+from .driver import Steering
+from .robot_cid import Leg, RobotCID
 
 log = logging.getLogger("btfleet.robot.executor")
 
@@ -45,26 +48,6 @@ HELD_STATES = (TaskState.ASSIGNED, TaskState.UNDERWAY, TaskState.TRANSFERRING)
 #: How close a taker comes to the robot handing over a payload (it stands on the meeting point).
 HANDOVER_DISTANCE_M = 1.0
 HANDOVER_S = 2.0
-
-
-@dataclass
-class Assignment:
-    """The robot's commitment: one task of one auction round, from its auctioneer, owned by a station."""
-
-    auction_id: str
-    round: int
-    auctioneer: str
-    auctioneer_role: str
-    owner: str
-    task: Task | None
-    accepted_at: float
-    bid: BidResult | None = None
-    #: Waiting for the task body of a transfer (TaskTransfer) since this time.
-    waiting_since: float = 0.0
-
-    @property
-    def task_id(self) -> str:
-        return self.auction_id.rpartition("/r")[0] or self.auction_id
 
 
 #: Completion reports: the longest wait between re-sends (simulated seconds), and how many are sent in all
@@ -84,25 +67,29 @@ class _Final:
     tries: int = 1
 
 
-@dataclass
 class Executor:
-    """Runs the sub-tasks of ``agent.assignment``; one instance per robot."""
+    """Runs the sub-tasks of the context's ``assignment``; one instance per robot."""
 
-    agent: object
-    transfer_wait_s: float = 10.0
-    confirm_s: float = 1.0
-    _sub: int | None = None
-    _sub_started: float = 0.0
-    approach: Leg | None = None
-    real: Leg | None = None
-    finals: dict[str, _Final] = field(default_factory=dict)
-    completed: list[str] = field(default_factory=list)
-    #: (task id, round) of tasks the robot told their owner it does not hold.
-    disowned: set[tuple[str, int]] = field(default_factory=set)
-    _handover_at: tuple[int, float] | None = None
+    def __init__(self, ctx: RobotContext, cid: RobotCID, steering: Steering, out: Outbox, *,
+                 transfer_wait_s: float = 10.0, confirm_s: float = 1.0) -> None:  # fmt: skip
+        self.ctx = ctx
+        self.cid = cid
+        self.steering = steering
+        self.out = out
+        self.transfer_wait_s = transfer_wait_s
+        self.confirm_s = confirm_s
+        self._sub: int | None = None
+        self._sub_started = 0.0
+        self.approach: Leg | None = None
+        self.real: Leg | None = None
+        self.finals: dict[str, _Final] = {}
+        self.completed: list[str] = []
+        #: (task id, round) of tasks the robot told their owner it does not hold.
+        self.disowned: set[tuple[str, int]] = set()
+        self._handover_at: tuple[int, float] | None = None
 
     # Commitment -------------------------------------------------------------------------------------
-    def begin(self, a) -> None:
+    def begin(self, a: Assignment) -> None:
         """A new commitment: measure the virtual task to the task start from here."""
         self._sub = None
         self.approach, self.real = None, None
@@ -110,96 +97,85 @@ class Executor:
             self._start_legs(a)
 
     def _start_legs(self, a: Assignment) -> None:
-        ag = self.agent
+        ag, cid = self.ctx, self.cid
         h = a.task.header
         here = ag.position()
         start, goal = (h.start.x, h.start.y), (h.goal.x, h.goal.y)
         done_any = any(s.done for s in a.task.body)
         if done_any or math.dist(here, start) < 0.5:
-            self.real = ag.cid.begin("real", here, goal, ag.now, ag.battery(), ag.odometer(), h.requirements,
-                                     via=self._via(a.task))  # fmt: skip
+            self.real = cid.begin("real", here, goal, ag.now, ag.battery(), ag.odometer(), h.requirements,
+                                  via=self._via(a.task))  # fmt: skip
         else:
-            self.approach = ag.cid.begin("virtual", here, start, ag.now, ag.battery(), ag.odometer())
+            self.approach = cid.begin("virtual", here, start, ag.now, ag.battery(), ag.odometer())
 
     @staticmethod
     def _via(task: Task) -> list[tuple[float, float]]:
         return [(s.x, s.y) for s in task.body if isinstance(s, GoTo | Handover) and not s.done][:-1]
 
-    def remaining_route(self) -> list[tuple[float, float]]:
-        """The points the rest of the task still visits, from the robot's position, ending at the goal."""
-        a = self.agent.assignment
-        points = [self.agent.position()]
-        if a is None or a.task is None:
-            return points
-        points += [(s.x, s.y) for s in a.task.body if isinstance(s, GoTo | Handover) and not s.done]
-        goal = (a.task.header.goal.x, a.task.header.goal.y)
-        if len(points) == 1 or math.dist(points[-1], goal) > 0.5:
-            points.append(goal)
-        return points
-
     # ExecuteTask ----------------------------------------------------------------------------------------
-    def tick(self) -> int:
-        ag = self.agent
+    def tick(self) -> Outcome:
+        ag = self.ctx
         a: Assignment | None = ag.assignment
         if a is None:
-            return FAILURE
+            return Outcome(FAILURE)
         if a.task is None:  # a transfer award: the body follows in TaskTransfer
             if ag.now - a.waiting_since > self.transfer_wait_s:
-                ag.drop_task(f"no TaskTransfer from {a.auctioneer} within {self.transfer_wait_s:g} s")
-                return FAILURE
-            return RUNNING
+                return Outcome(
+                    FAILURE, self.abort(f"no TaskTransfer from {a.auctioneer} within {self.transfer_wait_s:g} s")
+                )
+            return Outcome(RUNNING)
         body = a.task.body
         i = next((k for k, s in enumerate(body) if not s.done), None)
         if i is None:
-            return SUCCESS
+            return Outcome(SUCCESS)
         if i != self._sub:
             self._sub, self._sub_started = i, ag.now
         sub = body[i]
         if isinstance(sub, GoTo | Handover):
             tol = HANDOVER_DISTANCE_M if isinstance(sub, Handover) else sub.tolerance_m
-            ag.driver.go((sub.x, sub.y), tol)
-            step = ag.drive()
+            step = self.steering.toward((sub.x, sub.y), tol)
             if step.failed:
-                self.abort(step.reason)
-                return FAILURE
+                return Outcome(FAILURE, self.abort(step.reason))
             if not step.arrived:
-                return RUNNING
-            ag.driver.stop()
+                return Outcome(RUNNING)
+            self.steering.stop()
             if isinstance(sub, Handover) and ag.now - self._arrived_at(i) < HANDOVER_S:
-                return RUNNING
+                return Outcome(RUNNING)
         elif isinstance(sub, Pick | Drop | Wait) and ag.now - self._sub_started < sub.duration_s:
-            return RUNNING
-        self._done(a, i)
-        return RUNNING
+            return Outcome(RUNNING)
+        return Outcome(RUNNING, self._done(a, i))
 
     def _arrived_at(self, i: int) -> float:
         """When the robot arrived at the handover point (the timer starts on the first arrived step)."""
         if self._handover_at is None or self._handover_at[0] != i:
-            self._handover_at = (i, self.agent.now)
+            self._handover_at = (i, self.ctx.now)
         return self._handover_at[1]
 
-    def _done(self, a: Assignment, i: int) -> None:
-        ag = self.agent
+    def _done(self, a: Assignment, i: int) -> tuple[Decision, ...]:
+        """Sub-task ``i`` is done: mark it, measure the real task from here on, report progress."""
+        ag, cid = self.ctx, self.cid
         sub = a.task.body[i]
         body = list(a.task.body)
         body[i] = msgspec.structs.replace(sub, done=True)
         a.task = msgspec.structs.replace(a.task, body=body)
+        carry: tuple[Decision, ...] = ()
         if isinstance(sub, Pick | Handover):
-            ag.carrying = sub.item
+            carry = (Carry(sub.item),)
         elif isinstance(sub, Drop):
-            ag.carrying = None
+            carry = (Carry(None),)
         log.info("%s: sub-task %d (%s) done", a.task_id, i, type(sub).__name__)
         if self.approach is not None and isinstance(sub, GoTo):
-            ag.cid.store_row(self.approach.row(ag.now, ag.battery(), ag.odometer(), "finished", ag.position()))
+            cid.store_row(self.approach.row(ag.now, ag.battery(), ag.odometer(), "finished", ag.position()))
             self.approach = None
             h = a.task.header
-            self.real = ag.cid.begin("real", ag.position(), (h.goal.x, h.goal.y), ag.now, ag.battery(),
-                                     ag.odometer(), h.requirements, via=self._via(a.task))  # fmt: skip
+            self.real = cid.begin("real", ag.position(), (h.goal.x, h.goal.y), ag.now, ag.battery(), ag.odometer(),
+                                  h.requirements, via=self._via(a.task))  # fmt: skip
         self.report(TaskState.UNDERWAY)
+        return carry
 
     def report(self, state: TaskState, reason: str = "") -> TaskProgress:
         """Tell the owner station (progress) and every listener (robot TaskStatus) how the task stands."""
-        ag = self.agent
+        ag = self.ctx
         a: Assignment = ag.assignment
         body = list(a.task.body) if a.task else []
         done = sum(s.done for s in body)
@@ -231,55 +207,53 @@ class Executor:
             t=ag.now,
             reason=reason,
         )
-        ag.node.publish(keys.PROGRESS, progress, subject=a.owner)
-        ag.node.publish(keys.TASK_STATUS, status)
+        self.out.publish(keys.PROGRESS, progress, subject=a.owner)
+        self.out.publish(keys.TASK_STATUS, status)
         if state == TaskState.COMPLETED:
             self.finals[a.task_id] = _Final(a.owner, progress, status, ag.now)
         return progress
 
     def halt(self) -> None:
         """ExecuteTask halted (a transfer, help): stop; the progress made so far stays."""
-        self.agent.driver.stop()
+        self.steering.stop()
 
     # NotifyFinish ----------------------------------------------------------------------------------------
-    def finish(self) -> int:
-        ag = self.agent
+    def finish(self) -> Outcome:
+        ag = self.ctx
         a: Assignment | None = ag.assignment
         if a is None:
-            return FAILURE
+            return Outcome(FAILURE)
         self.report(TaskState.COMPLETED)
         if self.real is not None:
             row = self.real.row(ag.now, ag.battery(), ag.odometer(), "finished", ag.position())
-            ag.cid.store_row(row)
+            self.cid.store_row(row)
             if row.V > 0:
-                ag.cid.avg_speed = row.V
+                self.cid.avg_speed = row.V
         self.completed.append(a.task_id)
         log.info("%s completed", a.task_id)
-        ag.release("completed", keep_queue=True)
-        return SUCCESS
+        return Outcome(SUCCESS, (Release("completed", keep_queue=True),))
 
-    def abort(self, reason: str) -> None:
+    def abort(self, reason: str) -> tuple[Decision, ...]:
         """Give the task back to its owner (failed here; the station queues the rest again)."""
-        ag = self.agent
-        a = ag.assignment
+        a = self.ctx.assignment
         if a is None:
-            return
+            return ()
         log.warning("%s aborted: %s", a.task_id, reason)
         if a.task is not None:
             self.report(TaskState.FAILED, reason)
         self.store_partial("aborted")
-        ag.release(f"aborted: {reason}")
+        return (Release(f"aborted: {reason}"),)
 
     def store_partial(self, outcome: str) -> None:
         """Store the leg under way with ``outcome`` (aborted, transferred): the seed's rows on abort."""
-        ag = self.agent
+        ag = self.ctx
         for leg in (self.approach, self.real):
             if leg is not None and ag.now - leg.t0 > 0:
-                ag.cid.store_row(leg.row(ag.now, ag.battery(), ag.odometer(), outcome, ag.position()))
+                self.cid.store_row(leg.row(ag.now, ag.battery(), ag.odometer(), outcome, ag.position()))
         self.approach, self.real = None, None
 
     # Messages ----------------------------------------------------------------------------------------
-    def on_status(self, status: TaskStatus, role: str, speaker: str) -> None:
+    def on_status(self, status: TaskStatus, role: str, speaker: str) -> tuple[Decision, ...]:
         """The owner's word on our task: confirm a completion, drop a task it gave to someone else, or disown
         one it says we hold."""
         final = self.finals.get(status.task_id)
@@ -287,27 +261,30 @@ class Executor:
             del self.finals[status.task_id]
         if role == "station":
             self._disown(status, speaker)
-        q: Assignment | None = self.agent.queued
+        me = self.ctx.id
+        out: tuple[Decision, ...] = ()
+        q: Assignment | None = self.ctx.queued
         mine = q is not None and role == "station" and speaker == q.owner and status.task_id == q.task_id
-        if mine and status.round >= q.round and (status.robot != self.agent.id or status.state not in HELD_STATES):
+        if mine and status.round >= q.round and (status.robot != me or status.state not in HELD_STATES):
             log.warning("%s (queued): owner %s says %s (%s); dropping it", q.task_id, speaker, status.state,
                         status.robot)  # fmt: skip
-            self.agent.queued = None
-        a: Assignment | None = self.agent.assignment
+            out = (DropQueued(),)
+        a: Assignment | None = self.ctx.assignment
         if a is None or role != "station" or speaker != a.owner or status.task_id != a.task_id:
-            return
+            return out
         if status.state == TaskState.TRANSFERRING or status.round < a.round:
-            return
-        if status.robot != self.agent.id or status.state in (TaskState.QUEUED, TaskState.FAILED):
+            return out
+        if status.robot != me or status.state in (TaskState.QUEUED, TaskState.FAILED):
             log.warning("%s: owner %s says %s (%s); dropping it", a.task_id, speaker, status.state, status.robot)
             self.store_partial("aborted")
-            self.agent.release(f"owner gave it to {status.robot or 'nobody'}", keep_queue=True)
+            return (*out, Release(f"owner gave it to {status.robot or 'nobody'}", keep_queue=True))
+        return out
 
     def _disown(self, status: TaskStatus, owner: str) -> None:
         """The owner names this robot as the holder of a task it neither holds nor finished (the robot dropped
         it while the owner took a late acknowledgement as acceptance): a FAILED report says so, once per
         round, and the owner auctions the task again instead of waiting for a robot that will never do it."""
-        ag = self.agent
+        ag = self.ctx
         if status.robot != ag.id or status.state not in (TaskState.ASSIGNED, TaskState.UNDERWAY):
             return
         held = {x.task_id for x in (ag.assignment, ag.queued) if x is not None}
@@ -324,22 +301,22 @@ class Executor:
                     owner, status.round)  # fmt: skip
         report = TaskProgress(task_id=status.task_id, robot=ag.id, round=status.round, state=TaskState.FAILED,
                               t=ag.now, reason=why)  # fmt: skip
-        ag.node.publish(keys.PROGRESS, report, subject=owner)
+        self.out.publish(keys.PROGRESS, report, subject=owner)
 
     def give_back(self, q: Assignment, reason: str) -> None:
         """Report a queued task (never started) failed to its owner, which auctions it again."""
-        ag = self.agent
+        ag = self.ctx
         body = list(q.task.body) if q.task else []
         progress = TaskProgress(task_id=q.task_id, robot=ag.id, round=q.round, state=TaskState.FAILED, body=body,
                                 t=ag.now, reason=reason)  # fmt: skip
         status = TaskStatus(task_id=q.task_id, state=TaskState.FAILED, station=q.owner, robot=ag.id, round=q.round,
                             t=ag.now, reason=reason)  # fmt: skip
-        ag.node.publish(keys.PROGRESS, progress, subject=q.owner)
-        ag.node.publish(keys.TASK_STATUS, status)
+        self.out.publish(keys.PROGRESS, progress, subject=q.owner)
+        self.out.publish(keys.TASK_STATUS, status)
 
     def on_transfer(self, msg: TaskTransfer) -> None:
         """The rest of a transferred task, from the robot whose transfer round we won."""
-        ag = self.agent
+        ag = self.ctx
         a: Assignment | None = ag.assignment
         ok = a is not None and a.auction_id == msg.auction_id and msg.to_robot == ag.id
         if ok and a.task is None:
@@ -350,21 +327,21 @@ class Executor:
                      sum(not s.done for s in msg.task.body))  # fmt: skip
         reason = "" if ok else "not the winner of this round"
         ack = TransferAck(auction_id=msg.auction_id, round=msg.round, robot=ag.id, ok=ok, reason=reason, t=ag.now)
-        ag.node.publish(keys.TRANSFER_ACK, ack, subject=msg.from_robot)
+        self.out.publish(keys.TRANSFER_ACK, ack, subject=msg.from_robot)
 
     def timers(self) -> None:
         """Re-send completions the owner has not confirmed (messages may be lost), after 1, 2, 4, 8, then
         every 16 simulated seconds, for about an hour: a station that is down for a while (a lockstep
         world runs on without it) still hears the completion when it is back."""
-        ag = self.agent
+        ag = self.ctx
         for task_id, final in list(self.finals.items()):
             if ag.now - final.sent_at >= min(self.confirm_s * 2 ** (final.tries - 1), CONFIRM_MAX_S):
                 if final.tries >= CONFIRM_TRIES:
                     del self.finals[task_id]
                     continue
                 final.sent_at, final.tries = ag.now, final.tries + 1
-                ag.node.publish(keys.PROGRESS, final.progress, subject=final.owner)
-                ag.node.publish(keys.TASK_STATUS, final.status)
+                self.out.publish(keys.PROGRESS, final.progress, subject=final.owner)
+                self.out.publish(keys.TASK_STATUS, final.status)
 
 
 def _finite(x: float) -> float:

@@ -1,6 +1,7 @@
 """The robot tree's leaves (seed Figures 20-26), registered through the BT Registry.
 
-Each leaf is a thin call into the part of the agent that owns the behaviour:
+Each leaf is a thin call into the skill or check that owns the behaviour; an action's ``Outcome`` (its status
+and decisions) goes to ``apply``, the agent's ``Commitment.apply``, so decisions flow one way:
 
 =================  =========  =====================================================================
 leaf               kind       behaviour
@@ -20,15 +21,18 @@ NotifyFinish       Action     completion to the owner, the real row to the CID, 
 CommitmentChanged  Condition  the task was handed over in this tick
 =================  =========  =====================================================================
 
-The CID checks are refreshed every ``check_period_s`` simulated seconds (and when the route changes),
-not on every tick: a plan costs milliseconds, a tick must not.
+The CID checks are refreshed every ``check_period_s`` simulated seconds (``robot_agent.checks``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
-from .bt import Action, Condition, Registry
+from .bt import RUNNING, Action, Condition, Registry
+from .checks import Checks
+from .context import RobotContext
+from .decisions import Outcome
+from .skills import Skills
 
 LEAF_IDS = (
     "Perception",
@@ -56,7 +60,7 @@ def _action(tick: Callable[[], int], halt: Callable[[], None] | None = None) -> 
 
         def tick(self) -> int:
             s = tick()
-            self._running = s == 1
+            self._running = s == RUNNING
             return s
 
         def halt(self) -> None:
@@ -76,20 +80,22 @@ def _condition(check: Callable[[], bool]) -> type[Condition]:
     return _Check
 
 
-def registry(agent) -> Registry:
-    """A Registry with every leaf of the robot tree bound to ``agent``."""
+def registry(skills: Skills, checks: Checks, ctx: RobotContext, apply: Callable[[Outcome], int]) -> Registry:
+    """A Registry with every leaf of the robot tree bound to the robot's skills and checks."""
     reg = Registry()
-    ex, tr, rc, hp, bd = agent.executor, agent.transfer, agent.recharger, agent.help, agent.bidder
-    reg.register("Perception", _action(agent.perceive), description="Read the robot's sensors and state")
+    ex, tr, rc, hp, bd = skills.executor, skills.transfer, skills.recharger, skills.help, skills.bidder
+    reg.register("Perception", _action(checks.perceive), description="Read the robot's sensors and state")
     reg.register("CallHelp", _action(hp.call, hp.halt), description="Send the recurrent help signal")
-    reg.register("IsCommitted", _condition(lambda: agent.assignment is not None), description="Has a task")
-    reg.register("IsNotCommitted", _condition(lambda: agent.assignment is None), description="Has no task")
-    reg.register("CanContinue", _condition(agent.can_continue), description="CID: can finish the task")
-    reg.register("TransferTask", _action(tr.tick, tr.halt), description="Auction the rest of the task")
-    reg.register("CanReturn", _condition(agent.can_return), description="CID: can reach the nearest station")
-    reg.register("ReturnAndRecharge", _action(rc.tick), description="Reserve a dock, go there, charge")
-    reg.register("NegotiateTask", _action(bd.negotiate), description="Bid in auctions, take one award")
-    reg.register("ExecuteTask", _action(ex.tick, ex.halt), description="Run the task's sub-tasks")
-    reg.register("NotifyFinish", _action(ex.finish), description="Report completion, store the CID row")
-    reg.register("CommitmentChanged", _condition(lambda: agent.transferred), description="Handed over now")
+    reg.register("IsCommitted", _condition(lambda: ctx.assignment is not None), description="Has a task")
+    reg.register("IsNotCommitted", _condition(lambda: ctx.assignment is None), description="Has no task")
+    reg.register("CanContinue", _condition(checks.can_continue), description="CID: can finish the task")
+    reg.register("TransferTask", _action(lambda: apply(tr.tick()), tr.halt), description="Auction the rest of the task")
+    reg.register("CanReturn", _condition(checks.can_return), description="CID: can reach the nearest station")
+    reg.register("ReturnAndRecharge", _action(lambda: apply(rc.tick())), description="Reserve a dock, go there, charge")
+    reg.register("NegotiateTask", _action(lambda: apply(bd.negotiate())), description="Bid in auctions, take one award")
+    reg.register("ExecuteTask", _action(lambda: apply(ex.tick()), ex.halt), description="Run the task's sub-tasks")
+    reg.register(
+        "NotifyFinish", _action(lambda: apply(ex.finish())), description="Report completion, store the CID row"
+    )
+    reg.register("CommitmentChanged", _condition(lambda: ctx.transferred), description="Handed over now")
     return reg

@@ -12,61 +12,75 @@ the k-th dock for the k-th robot in id order, so robots without a station do not
 
 On docking the return leg becomes a CID row and the CID's recharge check runs (retraining on the worker
 thread when more than 20 % of its rows are new); the retrained network is swapped in on undocking,
-waiting for the thread in lockstep runs so the swap happens at the same step every time.
+waiting for the thread in lockstep runs so the swap happens at the same step every time. Docking
+(``Recharged``: the tasks given up may be bid for again) and no reachable dock (``NeedHelp``) are decisions
+returned for the agent to apply.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from collections.abc import Callable
 
 from protocol import keys
 from protocol.messages import DockAction, DockGrant, DockRequest, DockReservation, HelpReason
 
 from .bt import FAILURE, SUCCESS
-from .robot_cid import Leg
+from .context import Outbox, RobotContext
+from .decisions import NeedHelp, Outcome, Recharged
+from .driver import Steering
+from .robot_cid import Leg, RobotCID
 
 log = logging.getLogger("btfleet.robot.recharge")
 
 Point = tuple[float, float]
 
 
-@dataclass
 class Recharger:
-    agent: object
-    resend_s: float = 1.0
-    answer_timeout_s: float = 5.0
-    dock_tolerance_m: float = 0.12
-    phase: str = "idle"  # idle, reserving, queued, driving, docked
-    station: str | None = None
-    dock: Point | None = None
-    reserved: bool = False
-    seq: int = 0
-    asked_at: float = -math.inf
-    first_asked: float = 0.0
-    refused: set[str] = field(default_factory=set)
-    leg: Leg | None = None
-    last_tick: int = -1
-    dockings: int = 0
+    """The ReturnAndRecharge leaf's state; ``keep_alive`` is the lockstep Keep-alive while a retraining
+    is waited for."""
+
+    def __init__(self, ctx: RobotContext, cid: RobotCID, steering: Steering, out: Outbox, *,
+                 keep_alive: Callable[[], object], resend_s: float = 1.0, answer_timeout_s: float = 5.0,
+                 dock_tolerance_m: float = 0.12) -> None:  # fmt: skip
+        self.ctx = ctx
+        self.cid = cid
+        self.steering = steering
+        self.out = out
+        self.keep_alive = keep_alive
+        self.resend_s = resend_s
+        self.answer_timeout_s = answer_timeout_s
+        self.dock_tolerance_m = dock_tolerance_m
+        self.phase = "idle"  # idle, reserving, queued, driving, docked
+        self.station: str | None = None
+        self.dock: Point | None = None
+        self.reserved = False
+        self.seq = 0
+        self.asked_at = -math.inf
+        self.first_asked = 0.0
+        self.refused: set[str] = set()
+        self.leg: Leg | None = None
+        self.last_tick = -1
+        self.dockings = 0
 
     @property
     def active(self) -> bool:
         return self.phase != "idle"
 
     # The leaf ------------------------------------------------------------------------------------------
-    def tick(self) -> int:
-        ag = self.agent
+    def tick(self) -> Outcome:
+        ag = self.ctx
         self.last_tick = ag.tick_no
-        if ag.platform.docked():
+        if ag.body.docked():
             if self.phase != "docked":
                 self._docked()
-            return SUCCESS
+                return Outcome(SUCCESS, (Recharged(),))
+            return Outcome(SUCCESS)
         if self.phase == "docked":  # pushed off the dock: find one again
             self.phase = "idle"
         if self.phase == "idle" and not self._choose():
-            ag.why = (HelpReason.CANNOT_RETURN, "no station with a reachable dock")
-            return FAILURE
+            return Outcome(FAILURE, (NeedHelp(HelpReason.CANNOT_RETURN, "no station with a reachable dock"),))
         if self.phase in ("reserving", "queued"):
             if ag.now - self.asked_at >= self.resend_s * (3 if self.phase == "queued" else 1):
                 self._request(DockAction.RESERVE)
@@ -74,31 +88,30 @@ class Recharger:
                 log.warning("station %s does not answer dock requests; trying another", self.station)
                 self.refused.add(self.station)
                 self.phase = "idle"
-            return SUCCESS
+            return Outcome(SUCCESS)
         if self.phase == "driving":
-            ag.driver.go(self.dock, self.dock_tolerance_m)
-            step = ag.drive()
+            step = self.steering.toward(self.dock, self.dock_tolerance_m)
             if step.failed:
-                ag.why = (HelpReason.CANNOT_RETURN, f"cannot reach the dock of {self.station}: {step.reason}")
+                why = NeedHelp(HelpReason.CANNOT_RETURN, f"cannot reach the dock of {self.station}: {step.reason}")
                 self.cancel()
-                return FAILURE
-        return SUCCESS
+                return Outcome(FAILURE, (why,))
+        return Outcome(SUCCESS)
 
     def cancel(self) -> None:
         """The robot leaves for a task (or help): give the dock back; swap in a retrained CID on undocking."""
-        ag = self.agent
+        ag = self.ctx
         was_docked = self.phase == "docked"
         if self.reserved and self.station is not None:
             self._request(DockAction.RELEASE)
         self.phase, self.reserved, self.dock, self.station, self.leg = "idle", False, None, None, None
         self.refused.clear()
-        ag.driver.stop()
+        self.steering.stop()
         if was_docked:
-            ag.cid.swap(ag.now, wait=ag.lockstep, keep_alive=ag.keep_alive)
+            self.cid.swap(ag.now, wait=ag.lockstep, keep_alive=self.keep_alive)
 
     # Choosing a dock -----------------------------------------------------------------------------------
     def _choose(self) -> bool:
-        ag = self.agent
+        ag = self.ctx
         here = ag.position()
         infos = {s: i for s, i in ag.stations.items() if s not in self.refused}
         if infos:
@@ -127,33 +140,34 @@ class Recharger:
     def _nearest(self, here: Point, targets: dict[str, Point]) -> str | None:
         best = None
         for sid, point in sorted(targets.items()):
-            route = self.agent.cid.route([here, point])
+            route = self.cid.route([here, point])
             if route is not None and (best is None or route[0] < best[0]):
                 best = (route[0], sid)
         return best[1] if best else None
 
     def _start_leg(self, here: Point, target: Point) -> None:
-        ag = self.agent
-        self.leg = ag.cid.begin("virtual", here, target, ag.now, ag.battery(), ag.odometer())
+        ag = self.ctx
+        self.leg = self.cid.begin("virtual", here, target, ag.now, ag.battery(), ag.odometer())
 
     def _request(self, action: DockAction) -> None:
-        ag = self.agent
+        ag = self.ctx
         self.seq += 1
         self.asked_at = ag.now
         req = DockRequest(robot=ag.id, station=self.station, action=action, seq=self.seq, t=ag.now)
-        ag.node.publish(keys.DOCK_REQUEST, req, subject=self.station)
+        self.out.publish(keys.DOCK_REQUEST, req, subject=self.station)
 
     def _docked(self) -> None:
-        ag = self.agent
+        """Docked: the return leg becomes a CID row and the recharge check runs (the caller decides
+        ``Recharged``: the tasks given up may be tried again)."""
+        ag = self.ctx
         self.phase = "docked"
         self.dockings += 1
-        ag.gave_up.clear()  # recharged: it may try the tasks it gave up again
-        ag.driver.stop()
+        self.steering.stop()
         if self.leg is not None and ag.now > self.leg.t0:
-            ag.cid.store_row(self.leg.row(ag.now, ag.battery(), ag.odometer(), "finished", ag.position()))
+            self.cid.store_row(self.leg.row(ag.now, ag.battery(), ag.odometer(), "finished", ag.position()))
         self.leg = None
-        log.info("docked at %s (battery %.1f %%)", ag.platform.state.dock_station or self.station, ag.battery())
-        ag.cid.on_recharge()
+        log.info("docked at %s (battery %.1f %%)", ag.body.state.dock_station or self.station, ag.battery())
+        self.cid.on_recharge()
 
     # Inbox ---------------------------------------------------------------------------------------------
     def on_reservation(self, msg: DockReservation) -> None:

@@ -10,7 +10,9 @@ until ``TransferAck``) -> with a payload, wait until the taker reports the hando
 
 The owner station follows the round from the announcement and the taker's reports. A round with no
 taker fails: TransferTask returns FAILURE (CallHelp says why) and tries a new round after ``retry_s``.
-When the transfer starts, the leg under way is stored in the CID as ``transferred``.
+When the transfer starts, the leg under way is stored in the CID as ``transferred`` (``HandingOff``); the
+end of the transfer (``HandedOver``, ``Release``) and a failed round (``NeedHelp``) are decisions returned for
+the agent to apply.
 """
 
 from __future__ import annotations
@@ -32,13 +34,14 @@ from protocol.messages import (
     HelpReason,
     Point,
     Task,
-    TaskState,
     TaskStatus,
     TaskTransfer,
     TransferAck,
 )
 
 from .bt import FAILURE, RUNNING, SUCCESS
+from .context import Assignment, Outbox, RobotContext
+from .decisions import Carry, Decision, HandedOver, HandingOff, NeedHelp, Outcome, Release
 
 log = logging.getLogger("btfleet.robot.transfer")
 
@@ -77,8 +80,9 @@ class _Round:
 class Transfer:
     """The TransferTask leaf's state; at most one round at a time."""
 
-    def __init__(self, agent, config: TransferConfig | None = None) -> None:
-        self.agent = agent
+    def __init__(self, ctx: RobotContext, out: Outbox, config: TransferConfig | None = None) -> None:
+        self.ctx = ctx
+        self.out = out
         self.cfg = config or TransferConfig()
         self.round: _Round | None = None
         self.failed_until = -math.inf
@@ -87,37 +91,39 @@ class Transfer:
         self._last_failure = ""
 
     # The leaf -----------------------------------------------------------------------------------------
-    def tick(self) -> int:
-        ag = self.agent
+    def tick(self) -> Outcome:
+        """One step of the round (opening one first): close, award, send, wait for the handover."""
+        ag = self.ctx
         a = ag.assignment
         if a is None or a.task is None:
-            return FAILURE
+            return Outcome(FAILURE)
+        out: list[Decision] = []
         if self.round is None:
             if ag.now < self.failed_until:
-                ag.why = (HelpReason.TRANSFER_FAILED, self._last_failure)
-                return FAILURE
-            self._open(a)
+                return Outcome(FAILURE, (NeedHelp(HelpReason.TRANSFER_FAILED, self._last_failure),))
+            out.append(self._open(a))
         r = self.round
         if r.phase == "collecting" and (ag.now >= r.deadline + ag.lag or (r.bids and r.expected <= set(r.bids))):
-            self._close(r)
+            out += self._close(r)
         if r.phase == "awarding" and ag.now - r.sent_at >= self.cfg.resend_s:
             if r.attempts >= self.cfg.award_attempts:
                 r.declined.add(r.winner)
-                self._next(r, f"no acknowledgement from {r.winner}")
+                out += self._next(r, f"no acknowledgement from {r.winner}")
             else:
                 self._send_award(r)
         if r.phase == "sending" and ag.now - r.sent_at >= self.cfg.resend_s:
             if r.attempts >= self.cfg.transfer_attempts:
-                self._fail(f"{r.winner} never confirmed the TaskTransfer")
+                out += self._fail(f"{r.winner} never confirmed the TaskTransfer")
             else:
                 self._send_transfer(r)
         if r.phase == "handing_over" and ag.now - r.acked_at > self.cfg.handover_timeout_s:
             log.warning("%s: %s did not take the payload within %g s; freeing anyway", r.auction_id, r.winner,
                         self.cfg.handover_timeout_s)  # fmt: skip
-            self._done(r)
+            out += self._done(r)
         if self.round is None:
-            return SUCCESS if ag.transferred else FAILURE
-        return RUNNING
+            handed = ag.transferred or any(isinstance(d, HandedOver) for d in out)
+            return Outcome(SUCCESS if handed else FAILURE, tuple(out))
+        return Outcome(RUNNING, tuple(out))
 
     def halt(self) -> None:
         """CanContinue holds again (e.g. charging while waiting): the round is abandoned, the task kept."""
@@ -133,23 +139,23 @@ class Transfer:
         index = -1
         if carrying:
             index = next((k for k, s in enumerate(body) if not s.done), len(body))
-            body.insert(index, Handover(from_robot=self.agent.id, x=here[0], y=here[1], item=carrying))
+            body.insert(index, Handover(from_robot=self.ctx.id, x=here[0], y=here[1], item=carrying))
             if HANDOVER not in requirements:
                 requirements.append(HANDOVER)
-        ag = self.agent
+        me = self.ctx.id
         header = msgspec.structs.replace(
             task.header,
             start=Point(x=here[0], y=here[1]),
-            auctioneer=ag.id,
+            auctioneer=me,
             auctioneer_role="robot",
-            reply_key=ag.node.keys.any_speaker(keys.BID, subject=ag.id),
+            reply_key=self.out.keys.any_speaker(keys.BID, subject=me),
             requirements=requirements,
         )
         return Task(header=header, body=body), bool(carrying), index
 
-    def _open(self, a) -> None:
-        ag = self.agent
-        ag.executor.store_partial("transferred")
+    def _open(self, a: Assignment) -> Decision:
+        """Announce a new round of the rest of ``a``; the robot's leg under way ends here (``HandingOff``)."""
+        ag = self.ctx
         n = a.round + 1 + self.failures
         task, handover, index = self.remaining_task(a.task, ag.position(), ag.carrying)
         auction_id = f"{a.task_id}/r{n}"
@@ -158,64 +164,62 @@ class Transfer:
                             handover_index=index)  # fmt: skip
         ann = AuctionAnnouncement(auction_id=auction_id, round=n, auctioneer=ag.id, task=task.header,
                                   deadline=self.round.deadline, t=ag.now)  # fmt: skip
-        ag.node.publish(keys.ANNOUNCE, ann)
-        ag.executor.report(TaskState.TRANSFERRING, f"cannot continue: {ag.continue_reason}")
+        self.out.publish(keys.ANNOUNCE, ann)
         log.info("transferring %s in round %d (%d sub-tasks left%s)", a.task_id, n,
                  sum(not s.done for s in task.body), ", with handover" if handover else "")  # fmt: skip
+        return HandingOff(f"cannot continue: {ag.continue_reason}")
 
-    def _close(self, r: _Round) -> None:
+    def _close(self, r: _Round) -> tuple[Decision, ...]:
         finite = [(b.value, b.robot) for b in r.bids.values() if b.kind == BidKind.BID and math.isfinite(b.value)]
         r.ranking = sorted(finite)
-        self._next(r, "")
+        return self._next(r, "")
 
-    def _next(self, r: _Round, why: str) -> None:
+    def _next(self, r: _Round, why: str) -> tuple[Decision, ...]:
+        """Award the best bidder left, or fail the round."""
         for _value, robot in r.ranking or []:
-            if robot not in r.declined and robot in self.agent.alive_robots:
+            if robot not in r.declined and robot in self.ctx.alive_robots:
                 r.winner, r.phase, r.attempts, r.sent_at = robot, "awarding", 0, -math.inf
                 self._send_award(r)
-                return
+                return ()
         answers = ", ".join(_answer(b) for b in r.bids.values()) or "no answer"
-        self._fail(f"round {r.round}: {why + '; ' if why else ''}{answers}")
+        return self._fail(f"round {r.round}: {why + '; ' if why else ''}{answers}")
 
-    def _fail(self, why: str) -> None:
+    def _fail(self, why: str) -> tuple[Decision, ...]:
         log.warning("transfer failed: %s", why)
         self._last_failure = f"transfer failed: {why}"
-        self.agent.why = (HelpReason.TRANSFER_FAILED, self._last_failure)
         self.failures += 1
-        self.failed_until = self.agent.now + self.cfg.retry_s
+        self.failed_until = self.ctx.now + self.cfg.retry_s
         self.round = None
+        return (NeedHelp(HelpReason.TRANSFER_FAILED, self._last_failure),)
 
-    def _done(self, r: _Round) -> None:
-        ag = self.agent
+    def _done(self, r: _Round) -> tuple[Decision, ...]:
         log.info("%s handed over to %s", r.auction_id, r.winner)
-        if r.handover:
-            ag.carrying = None
         self.transfers += 1
         self.failures = 0
         self.round = None
-        ag.transferred = True
-        ag.release(f"transferred to {r.winner}")
+        carry = (Carry(None),) if r.handover else ()
+        return (*carry, HandedOver(), Release(f"transferred to {r.winner}"))
 
     # Sending -----------------------------------------------------------------------------------------
     def _send_award(self, r: _Round) -> None:
-        ag = self.agent
+        ag = self.ctx
         r.attempts += 1
         r.sent_at = ag.now
         fields = {"task": r.task} if "task" in Award.__struct_fields__ else {}
         value = r.bids[r.winner].value
         award = Award(auction_id=r.auction_id, round=r.round, task_id=r.task.header.id, robot=r.winner,
                       auctioneer=ag.id, value=value, attempt=r.attempts, t=ag.now, **fields)  # fmt: skip
-        ag.node.publish(keys.AWARD, award, subject=r.winner)
+        self.out.publish(keys.AWARD, award, subject=r.winner)
 
     def _send_transfer(self, r: _Round) -> None:
-        ag = self.agent
+        ag = self.ctx
         r.attempts += 1
         r.sent_at = ag.now
         here = ag.position()
         msg = TaskTransfer(auction_id=r.auction_id, round=r.round, from_robot=ag.id, to_robot=r.winner, task=r.task,
                            handover_required=r.handover, handover_point=Point(x=here[0], y=here[1]) if r.handover
                            else None, t=ag.now)  # fmt: skip
-        ag.node.publish(keys.TRANSFER, msg, subject=r.winner)
+        self.out.publish(keys.TRANSFER, msg, subject=r.winner)
 
     # Inbox -------------------------------------------------------------------------------------------
     def on_bid(self, bid: Bid) -> None:
@@ -223,38 +227,38 @@ class Transfer:
         if r is not None and r.phase == "collecting" and bid.auction_id == r.auction_id and bid.t <= r.deadline:
             r.bids.setdefault(bid.robot, bid)
 
-    def on_ack(self, ack: AwardAck) -> None:
+    def on_ack(self, ack: AwardAck) -> tuple[Decision, ...]:
         r = self.round
         if r is None or r.phase != "awarding" or ack.auction_id != r.auction_id or ack.robot != r.winner:
-            return
+            return ()
         if ack.accept:
             r.phase, r.attempts, r.sent_at = "sending", 0, -math.inf
             self._send_transfer(r)
-        else:
-            r.declined.add(ack.robot)
-            self._next(r, f"{ack.robot} declined: {ack.reason}")
+            return ()
+        r.declined.add(ack.robot)
+        return self._next(r, f"{ack.robot} declined: {ack.reason}")
 
-    def on_transfer_ack(self, ack: TransferAck) -> None:
+    def on_transfer_ack(self, ack: TransferAck) -> tuple[Decision, ...]:
         r = self.round
         if r is None or r.phase != "sending" or ack.auction_id != r.auction_id or ack.robot != r.winner:
-            return
+            return ()
         if not ack.ok:
             r.declined.add(ack.robot)
-            self._next(r, f"{ack.robot} refused the transfer: {ack.reason}")
-            return
-        r.acked_at = self.agent.now
+            return self._next(r, f"{ack.robot} refused the transfer: {ack.reason}")
+        r.acked_at = self.ctx.now
         if r.handover:
             r.phase = "handing_over"
-        else:
-            self._done(r)
+            return ()
+        return self._done(r)
 
-    def on_status(self, status: TaskStatus, role: str, speaker: str) -> None:
+    def on_status(self, status: TaskStatus, role: str, speaker: str) -> tuple[Decision, ...]:
         """The taker's reports: the payload changed hands once its handover sub-task is done."""
         r = self.round
         if r is None or r.phase != "handing_over" or role != "robot" or speaker != r.winner:
-            return
+            return ()
         if status.round == r.round and status.done_subtasks > r.handover_index:
-            self._done(r)
+            return self._done(r)
+        return ()
 
 
 def _answer(bid: Bid) -> str:

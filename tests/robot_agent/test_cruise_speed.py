@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from robot_agent.agent import CruiseSpeed
+from robot_agent.checks import CruiseSpeed
 
 
 def test_before_driving_it_is_the_last_tasks_average():

@@ -1,0 +1,173 @@
+"""The robot's own checks, asked by the tree's condition leaves: Perception, CanContinue, CanReturn.
+
+Perception fails on no or stale state, an empty battery or a robot that wants to move and cannot; the CID
+checks (seed 3.3.5) predict the final battery along the rest of the task or to the nearest station, at the
+cruising speed (``CruiseSpeed``). A check that fails says why in ``RobotFacts.why`` (CallHelp sends it).
+The CID checks are refreshed every ``check_period_s`` simulated seconds (and when the route changes), not
+on every tick: a plan costs milliseconds, a tick must not.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from protocol.messages import HelpReason
+
+from .bt import FAILURE, SUCCESS, Blackboard
+from .config import RobotConfig
+from .context import RobotFacts, RouteLeg
+from .driver import Driver
+from .robot_cid import RobotCID
+
+log = logging.getLogger("btfleet.robot")
+
+
+@dataclass
+class CruiseSpeed:
+    """How fast the robot drives: the CID's V for CanContinue and CanReturn ("the current speed", seed 3.3.5).
+
+    The raw reading dips whenever the robot accelerates, turns on the spot or gives way, and the CID,
+    trained on 0.1-0.5 m/s, extrapolates wildly below that: a robot turning at 0.06 m/s "could not
+    continue" a task it had just won. So the reading is smoothed over ``tau_s`` of driving (standing does
+    not count), starting from the last task's average, and never taken below ``floor``.
+    """
+
+    tau_s: float = 10.0
+    floor: float = 0.1
+    moving: float = 0.05
+    smoothed: float | None = None
+
+    def update(self, v: float, dt: float, start: float) -> None:
+        if v <= self.moving:
+            return
+        k = min(1.0, dt / self.tau_s)
+        before = start if self.smoothed is None else self.smoothed
+        self.smoothed = before + k * (v - before)
+
+    def value(self, fallback: float) -> float:
+        return max(self.smoothed if self.smoothed is not None else fallback, self.floor)
+
+
+class Checks:
+    """Perception, CanContinue and CanReturn for one robot; they write ``facts.why`` when they fail."""
+
+    def __init__(self, facts: RobotFacts, cfg: RobotConfig, cid: RobotCID, driver: Driver,
+                 blackboard: Blackboard) -> None:  # fmt: skip
+        self.facts = facts
+        self.cfg = cfg
+        self.cid = cid
+        self.driver = driver
+        self.blackboard = blackboard
+        self.cruise = CruiseSpeed()
+        self._cache: dict[str, tuple[Any, float, Any]] = {}
+        self._stuck_ref: tuple[float, float, float] | None = None
+        self._stuck_until = -math.inf
+
+    # Perception ----------------------------------------------------------------------------------------
+    def perceive(self) -> int:
+        """Perception: this tick's state must be there, fresh, and the robot able to move."""
+        f = self.facts
+        st = f.body.state
+        if st is None:
+            f.why = (HelpReason.PERCEPTION, "no state from the platform")
+        elif f.now - st.stamp > self.cfg.stale_s:
+            f.why = (HelpReason.PERCEPTION, f"state is {f.now - st.stamp:.1f} s old")
+        elif st.immobile and not st.docked:
+            f.why = (HelpReason.IMMOBILE, f"cannot move: battery {st.battery_pct:.1f} %")
+        elif f.now < self._stuck_until:
+            f.why = (HelpReason.STUCK, f"could not move 0.5 m in {self.cfg.stuck_s:g} s")
+        else:
+            return SUCCESS
+        return FAILURE
+
+    def watch_motion(self, cmd_last: tuple[float, float]) -> None:
+        """A robot that keeps trying to drive but stays within 0.5 m for ``stuck_s`` cannot move.
+
+        Trying means commanding motion (``cmd_last``, the last step's command) or having a drive under way:
+        a boxed-in robot mostly stands and replans, which must count too."""
+        f = self.facts
+        st = f.body.state
+        if st is None or f.now < self._stuck_until:
+            return
+        driving = self.driver.underway and self.driver.stepped_at >= f.now - 2 * f.dt
+        wants = abs(cmd_last[0]) > 0.05 or driving
+        here = (st.pose.x, st.pose.y)
+        ref = self._stuck_ref
+        if not wants or ref is None or math.dist(here, ref[:2]) > 0.5:
+            self._stuck_ref = (*here, f.now) if wants else None
+            return
+        if f.now - ref[2] > self.cfg.stuck_s:
+            log.warning("stuck at (%.2f, %.2f) for %g s", *here, self.cfg.stuck_s)
+            self._stuck_until = f.now + self.cfg.stuck_s
+            self._stuck_ref = None
+
+    # The CID's inputs ---------------------------------------------------------------------------------
+    def speed(self) -> float:
+        """The CID's V for CanContinue, CanReturn and bids (``CruiseSpeed``)."""
+        return self.cruise.value(self.cid.avg_speed)
+
+    def track_speed(self) -> None:
+        st = self.facts.body.state
+        if st is not None:
+            self.cruise.update(abs(st.velocity.v), self.facts.dt, self.cid.avg_speed)
+
+    def route_leg(self) -> RouteLeg:
+        """The rest of the task's route from the pose, and the length of the path being followed on it."""
+        a, here = self.facts.assignment, self.facts.position()
+        route = a.route_from(here) if a is not None else [here]
+        following = self.driver.remaining(self.facts.body.pose(), route[1]) if len(route) > 1 else None
+        return route, following
+
+    # CanContinue, CanReturn ---------------------------------------------------------------------------
+    def forget(self, name: str) -> None:
+        """Drop a cached check (``continue``: a new commitment; ``return``: a station moved)."""
+        self._cache.pop(name, None)
+
+    def _check(self, name: str, key: tuple, compute: Callable[[], Any]) -> Any:
+        """A CID check, recomputed when ``key`` changes or ``check_period_s`` passed."""
+        now = self.facts.now
+        cached = self._cache.get(name)
+        if cached is None or cached[0] != key or now - cached[1] >= self.cfg.check_period_s:
+            cached = (key, now, compute())
+            self._cache[name] = cached
+            fb = getattr(cached[2], "final_battery", None)
+            if fb is not None:  # the CID's predicted final battery, for monitors (CanContinue.FB)
+                self.blackboard[f"Can{name.capitalize()}.FB"] = round(fb, 1)
+        return cached[2]
+
+    def _can_reach_goal(self):
+        route, following = self.route_leg()
+        return self.cid.can_reach(route, self.facts.battery(), self.speed(), following)
+
+    def can_continue(self) -> bool:
+        """CanContinue: FB > 0 along the rest of the task; once false it stays false for this task."""
+        f = self.facts
+        a = f.assignment
+        if a is None or a.task is None:
+            return True
+        if f.cannot_continue == a.auction_id:
+            f.why = (HelpReason.BATTERY, f.continue_reason)
+            return False
+        done = sum(s.done for s in a.task.body)
+        result = self._check("continue", (a.auction_id, done), self._can_reach_goal)
+        if not result.ok:
+            f.cannot_continue = a.auction_id
+            f.gave_up[a.task_id] = f.now
+            f.continue_reason = result.reason
+            f.why = (HelpReason.BATTERY, result.reason)
+            log.info("cannot continue %s: %s", a.task_id, result.reason)
+        return result.ok
+
+    def can_return(self) -> bool:
+        """CanReturn: FB > 0 on the way to the nearest station (true while docked)."""
+        f = self.facts
+        if f.body.docked():
+            return True
+        result = self._check("return", (), lambda: self.cid.can_return(f.position(), f.battery(), self.speed()))
+        if not result.ok:
+            f.why = (HelpReason.CANNOT_RETURN, result.reason)
+        return result.ok
