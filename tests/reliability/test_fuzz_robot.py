@@ -16,7 +16,7 @@ from protocol import keys
 from protocol.codec import encode
 from protocol.keys import Keys
 from protocol.messages import AuctionAnnouncement, Bid, BtTree, BtTreeRequest, Point, RobotInfo, TaskHeader
-from robot_agent.agent import _SPEAKER_FIELD
+from robot_agent.dispatch import SPEAKER_FIELD as _SPEAKER_FIELD
 from tests.conftest import btfleet_cmd, wait_for
 from tests.reliability.fuzzer import SPEAKER, Fuzzer, discover, extra, per_key, rss_kb
 from tests.reliability.payloads import bad_payloads, impostors, valid_messages
