@@ -110,3 +110,23 @@ def test_load_map_names_every_built_in_in_its_error():
     with pytest.raises(Exception, match="paper, warehouse, office"):
         load_map("nowhere")
     assert sys.modules["world_server.mapgen"].GENERATORS.keys() <= BUILTIN.keys()
+
+
+@pytest.mark.e2e
+def test_btfleet_run_completes_tasks_on_the_generated_office_files(tmp_path):
+    """Robots plan and drive through the office's doors in a real run, on the files ``map generate`` wrote."""
+    import json
+    import os
+
+    mapgen.write(mapgen.generate("office"), tmp_path / "maps")
+    out = tmp_path / "results"
+    result = subprocess.run(
+        btfleet_cmd("run", "--map", str(tmp_path / "maps" / "office.toml"), "--robots", "3", "--tasks-per-robot",
+                    "2", "--results", str(out), "--sim-time-limit", "1500", "--progress", "plain"),
+        cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(REPO)}, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["tasks"]["completed"] == summary["tasks"]["total"] == 6
+    layout = json.loads((out / "layout.json").read_text())
+    assert [s["id"] for s in layout["stations"]] == ["s1", "s2"] and all(s["in_map"] for s in layout["stations"])
