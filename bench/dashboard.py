@@ -40,7 +40,7 @@ def envelopes(n_robots: int, steps: int) -> list[Envelope]:
 
 
 FRAME = ("world", "robots", "bt", "paths", "blackboard")
-#: What a robot's blackboard holds while it drives a task (robot_agent.agent._write_blackboard).
+#: What a robot's blackboard holds while it drives a task (robot_agent.publishing.Publisher.write_blackboard).
 BOARD = {"pose": [12.34, 5.67, -1.57], "battery": 87.5, "docked": False, "task": "s1-0007", "subtask": "2/2 GoTo",
          "carrying": None, "goal": [20.0, 4.0], "help": None, "CanContinue.FB": 71.2, "CanReturn.FB": 80.1,
          "lag": 0.0, "note": "x" * 40}  # fmt: skip
