@@ -13,6 +13,7 @@ import collections
 import logging
 import math
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from protocol import keys
 from protocol.lockstep import Roster
@@ -22,6 +23,9 @@ from protocol.transport import Envelope, LivelinessChange
 from .commitment import Commitment
 from .context import RobotFacts
 from .skills import Skills
+
+if TYPE_CHECKING:
+    from .planning import Planner
 
 log = logging.getLogger("btfleet.robot")
 
@@ -41,7 +45,7 @@ class Dispatcher:
         roster: Roster,
         skills: Skills,
         commitment: Commitment,
-        planner,
+        planner: Planner,
         handler_errors: collections.Counter[str],
         *,
         on_clock: Callable[[Clock], None],
