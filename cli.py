@@ -12,6 +12,7 @@ from fleet.cli import robot as robot_cli
 from fleet.cli import router as router_cli
 from fleet.cli import run as run_cli
 from fleet.cli import station as station_cli
+from fleet.cli import tasks as tasks_cli
 from fleet.cli import version as version_cli
 from fleet.cli import world as world_cli
 from fleet.cli.bt import app as bt_app
@@ -34,8 +35,8 @@ app.command("run")(run_cli.run)
 app.add_typer(cid_app, name="cid")
 app.add_typer(map_app, name="map")
 app.command("station")(station_cli.station)
-app.add_typer(station_cli.tasks_app, name="tasks")
-app.add_typer(station_cli.help_app, name="help")
+app.add_typer(tasks_cli.tasks_app, name="tasks")
+app.add_typer(tasks_cli.help_app, name="help")
 app.command("chaos")(chaos_cli.chaos)
 app.command("robot", context_settings=robot_cli.CONTEXT, add_help_option=False)(robot_cli.robot)
 app.add_typer(experiment_cli.make_app(), name="experiment")

@@ -1,12 +1,19 @@
-"""Command-line options every fleet process and client shares, in one place.
+"""Command-line options the fleet's commands share, in one place.
 
-``--fleet``, ``--connect`` (repeatable), ``--listen``, ``--mode``, ``--log-level``
-and ``--log-json``; each falls back to its ``BTFLEET_*`` environment variable.
+``--fleet``, ``--connect`` (repeatable), ``--listen``, ``--mode``, ``--log-level`` and ``--log-json``
+(each falls back to its ``BTFLEET_*`` environment variable) for every process and client; the scenario
+options of ``btfleet run`` and ``btfleet chaos``; and ``client_command``, which gives a client command
+``--timeout`` and the fleet options as one ``Client``.
 """
 
 from __future__ import annotations
 
-from typing import Annotated
+import functools
+import inspect
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Any
 
 import typer
 
@@ -32,3 +39,68 @@ def transport_settings(
 ) -> TransportSettings:
     """Settings from the environment, overridden by whatever was given on the command line."""
     return TransportSettings.from_env(connect=connect, listen=listen, mode=mode, lease_ms=lease_ms)
+
+
+# The options of a scenario run (``btfleet run``, ``btfleet chaos``) ------------------------------------
+ScenarioFile = Annotated[
+    Path | None, typer.Argument(help="Scenario TOML; without it the embedded default (paper, 3 robots).")
+]
+Seed = Annotated[
+    int | None, typer.Option("--seed", help="Random seed of every random choice (default: the scenario's).")
+]
+ResultsDir = Annotated[
+    Path | None,
+    typer.Option("--results", help="Results directory, empty or new (default: one under runs/ named by the time)."),
+]
+SimTimeLimit = Annotated[
+    float | None, typer.Option("--sim-time-limit", help="Stop a run after this many simulated seconds.")
+]
+
+
+# Client commands (``btfleet tasks ...``, ``btfleet help ...``) ---------------------------------------
+Timeout = Annotated[float, typer.Option("--timeout", help="Seconds to wait for stations to answer.")]
+
+
+@dataclass(frozen=True)
+class Client:
+    """Where a client command finds its fleet, and how long it waits for answers."""
+
+    fleet: str
+    connect: list[str] | None
+    listen: list[str] | None
+    mode: str | None
+    timeout: float
+
+    def settings(self) -> TransportSettings:
+        return transport_settings(self.connect, self.listen, self.mode)
+
+
+_CLIENT = ("fleet", "connect", "listen", "mode", "timeout")
+
+
+def client_command(timeout: float) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """A command that takes ``client: Client`` gets ``--timeout`` (default ``timeout`` seconds), ``--fleet``,
+    ``--connect``, ``--listen`` and ``--mode`` as options, after its own, and receives them as one ``Client``."""
+
+    def wrap(fn: Callable[..., Any]) -> Callable[..., Any]:
+        own = [p for p in inspect.signature(fn, eval_str=True).parameters.values() if p.name != "client"]
+        kw = inspect.Parameter.KEYWORD_ONLY
+        shared = [
+            inspect.Parameter("timeout", kw, default=timeout, annotation=Timeout),
+            inspect.Parameter("fleet", kw, default="default", annotation=Fleet),
+            inspect.Parameter("connect", kw, default=None, annotation=Connect),
+            inspect.Parameter("listen", kw, default=None, annotation=Listen),
+            inspect.Parameter("mode", kw, default=None, annotation=Mode),
+        ]
+
+        @functools.wraps(fn)
+        def command(**values: Any) -> Any:
+            client = Client(**{name: values.pop(name) for name in _CLIENT})
+            return fn(client=client, **values)
+
+        params = [p.replace(kind=kw) for p in own] + shared
+        command.__signature__ = inspect.Signature(params)  # type: ignore[attr-defined]
+        command.__annotations__ = {p.name: p.annotation for p in params}
+        return command
+
+    return wrap

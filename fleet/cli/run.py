@@ -9,18 +9,18 @@ from typing import Annotated
 
 import typer
 
+from fleet.cli import options
+
 
 def run(
-    scenario: Annotated[
-        Path | None, typer.Argument(help="Scenario TOML; without it the embedded default (paper, 3 robots).")
-    ] = None,
+    scenario: options.ScenarioFile = None,
     robots: Annotated[int | None, typer.Option("--robots", help="Number of robots (NR).")] = None,
     stations: Annotated[int | None, typer.Option("--stations", help="Number of stations.")] = None,
     tasks_per_robot: Annotated[
         int | None, typer.Option("--tasks-per-robot", help="Generated tasks per robot (NT; TNT = NR x NT).")
     ] = None,
     map_: Annotated[str | None, typer.Option("--map", help="Built-in map (paper), ROS .yaml or native .toml.")] = None,
-    seed: Annotated[int | None, typer.Option("--seed", help="Seed of every random choice.")] = None,
+    seed: options.Seed = None,
     lockstep: Annotated[bool, typer.Option("--lockstep", help="Lockstep clock (the default).")] = False,
     speed: Annotated[
         float | None, typer.Option("--speed", help="Free-running clock at X simulated seconds per wall second.")
@@ -29,12 +29,8 @@ def run(
     cid_from: Annotated[
         Path | None, typer.Option("--cid-from", help="Results of an earlier run: start each robot from its CID.")
     ] = None,
-    results_dir: Annotated[
-        Path | None, typer.Option("--results", help="Results directory (default runs/<scenario>-<time>).")
-    ] = None,
-    sim_time_limit: Annotated[
-        float | None, typer.Option("--sim-time-limit", help="Stop after this many simulated seconds.")
-    ] = None,
+    results_dir: options.ResultsDir = None,
+    sim_time_limit: options.SimTimeLimit = None,
     progress: Annotated[str, typer.Option("--progress", help="auto (rich on a terminal), plain or rich.")] = "auto",
     dashboard: Annotated[bool, typer.Option("--dashboard", help="Start the live web dashboard with the run.")] = False,
     dashboard_port: Annotated[int, typer.Option("--dashboard-port", help="Its port on 127.0.0.1 (0: any).")] = 8080,

@@ -7,6 +7,7 @@ from typing import Annotated
 import typer
 
 from fleet.cli import options
+from world_server.params import WorldParams
 
 
 def world(
@@ -22,7 +23,8 @@ def world(
         bool, typer.Option("--lockstep", help="Advance a step only when every participant sent StepDone.")
     ] = False,
     dt: Annotated[
-        float | None, typer.Option("--dt", help="Simulated seconds per step (default: the map's world.dt, 0.05).")
+        float | None,
+        typer.Option("--dt", help=f"Simulated seconds per step (default: the map's world.dt, {WorldParams.dt:g})."),
     ] = None,
     obstacles: Annotated[
         int | None, typer.Option("--obstacles", help="Number of dynamic obstacles (default: the map's zones).")
@@ -34,7 +36,8 @@ def world(
         float | None,
         typer.Option(
             "--lockstep-timeout",
-            help="Lockstep: wall seconds of silence before a participant is evicted (default: the map's, 10).",
+            help="Lockstep: wall seconds of silence before a participant is evicted "
+            f"(default: the map's, {WorldParams.lockstep_timeout:g}).",
         ),
     ] = None,
     max_steps: Annotated[int, typer.Option("--max-steps", help="Stop after this many steps (0: never).")] = 0,
