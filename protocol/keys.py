@@ -220,11 +220,3 @@ class Keys:
 @functools.lru_cache(maxsize=4096)
 def _parse(fleet: str, key: str) -> KeyParts:
     return Keys(fleet)._parse(key)  # an error is raised, not remembered
-
-
-def fleet_of(key: str) -> str:
-    """The fleet name inside any btfleet key."""
-    parts = str(key).split("/")
-    if len(parts) < 2 or parts[0] != ROOT:
-        raise KeyGrammarError(f"key {key!r} is not a btfleet key")
-    return parts[1]

@@ -16,6 +16,7 @@ import numpy as np
 
 from fleet.run.scenario import Battery, Scenario, ScenarioError
 from protocol.messages import OccupancyGrid, Point, StationSite, SubTask
+from robot_agent.planning.inflate import inflate
 
 #: Radius the flood fill keeps from obstacles: a robot (0.25 m) plus a margin.
 PASSAGE_RADIUS_M = 0.35
@@ -133,18 +134,14 @@ class Reach:
 
 
 def _grow(mask: np.ndarray, r: int) -> np.ndarray:
-    """``mask`` grown by a disc of ``r`` cells (edges count as blocked)."""
+    """``mask`` grown by a disc of ``r`` cells (edges count as blocked): the robot's inflation, on a grid
+    framed by ``r`` blocked cells."""
     if r <= 0:
         return mask.copy()
     h, w = mask.shape
-    padded = np.ones((h + 2 * r, w + 2 * r), bool)
-    padded[r : r + h, r : r + w] = mask
-    out = np.zeros_like(mask)
-    for dr in range(-r, r + 1):
-        for dc in range(-r, r + 1):
-            if dr * dr + dc * dc <= r * r:
-                out |= padded[r + dr : r + dr + h, r + dc : r + dc + w]
-    return out
+    framed = np.ones((h + 2 * r, w + 2 * r), bool)
+    framed[r : r + h, r : r + w] = mask
+    return inflate(framed, r)[r : r + h, r : r + w]
 
 
 def _flood(start: np.ndarray, free: np.ndarray) -> np.ndarray:
