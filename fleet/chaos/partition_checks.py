@@ -1,0 +1,292 @@
+"""What must hold after a run over namespace hosts (``fleet/chaos/hosts.py``), checked from the stations'
+stores (their audit logs and final records) and the events heard on host A.
+
+``Reports`` records, on host A, every robot's progress reports and task status and every acknowledgement,
+with the simulated time stamped in each message, so a late re-send still counts at its own time.
+
+``check`` adds to the chaos harness's invariants:
+
+1. **every task completed exactly once**: the station's record says completed, its audit log has one
+   completion, and one robot reported it completed (on the wire and in the robots' own logs);
+2. **no two robots held the same task at the same simulated time**: the robots' claims
+   (``RobotInfo.committed_task``) as spans; a robot silent for longer than the lease is taken to hold
+   nothing from then on, which invariant 4 checks against its own log; and no robot advanced a task (a
+   sub-task done, or completed) in a round older than one its station had announced by then;
+3. **no award accepted after its task was re-auctioned**: every time a station's record makes a robot the
+   holder, that robot accepted (or reported in) the task's latest announced round;
+4. **a partitioned robot stops and holds**: every robot that held a task when its host was cut off for
+   longer than the lease logged that it held (no sub-task steps) and that its station answered, and
+   advanced nothing in between;
+5. **convergence**: after each outage every robot of that host is heard again, and what it claims
+   agrees with its station's record, within ``CONVERGE_BOUND_S`` simulated seconds of the heal.
+"""
+
+from __future__ import annotations
+
+import collections
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from fleet.chaos.harness import Invariant, double_holders
+from protocol import keys
+from protocol.lease import LEASE_S
+from protocol.messages import AwardAck, TaskProgress, TaskStatus
+from protocol.transport import Node
+
+#: After a heal, every robot of the host must agree with its station's record within this many
+#: simulated seconds: the lease, the station's status period (2 s) twice, and the robot's info period.
+CONVERGE_BOUND_S = LEASE_S + 10.0
+HELD = ("assigned", "underway", "transferring")
+_HOLD = re.compile(r"lease: holding (\S+) round (\d+) at t=([\d.]+)")
+_ANSWER = re.compile(r"lease: (\S+) answered for (\S+) at t=([\d.]+): (\w+)")
+_COMPLETED = re.compile(r" robot \S+: (\S+) completed$")
+
+
+@dataclass(frozen=True)
+class Report:
+    t: float
+    robot: str
+    task: str
+    round: int
+    state: str
+    done: int
+
+
+class Reports:
+    """Every progress report, robot task status and acknowledgement heard on host A."""
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        k = node.keys
+        node.subscribe([k.any_speaker(keys.PROGRESS), k.any_speaker(keys.TASK_STATUS, role="robot"),
+                        k.any_speaker(keys.AWARD_ACK)])  # fmt: skip
+        self.reports: set[Report] = set()
+        self.acks: set[tuple[str, int, str, float]] = set()
+
+    def pump(self) -> None:
+        for env in self.node.inbox.drain():
+            msg = getattr(env, "msg", None)
+            if isinstance(msg, TaskProgress):
+                done = sum(1 for s in msg.body if s.done)
+                self.reports.add(Report(msg.t, msg.robot, msg.task_id, msg.round, msg.state.value, done))
+            elif isinstance(msg, TaskStatus) and msg.robot:
+                self.reports.add(Report(msg.t, msg.robot, msg.task_id, msg.round, msg.state.value, msg.done_subtasks))
+            elif isinstance(msg, AwardAck) and msg.accept:
+                self.acks.add((msg.auction_id.rpartition("/r")[0], msg.round, msg.robot, msg.t))
+
+    def close(self) -> None:
+        self.pump()
+        self.node.close()
+
+
+def _audit(chaos) -> list[dict[str, Any]]:
+    return sorted((e for events in chaos.audit.values() for e in events), key=lambda e: (e["t"], e.get("id", 0)))
+
+
+def announced_rounds(audit: list[dict[str, Any]]) -> dict[str, list[tuple[float, int]]]:
+    """task -> [(t, round)] of each round its station announced."""
+    out: dict[str, list[tuple[float, int]]] = collections.defaultdict(list)
+    for e in audit:
+        if e["state"] == "auctioning" and "announced" in e["reason"]:
+            out[e["task_id"]].append((e["t"], e["round"]))
+    return out
+
+
+def latest_round(rounds: list[tuple[float, int]], t: float) -> int:
+    return max((r for at, r in rounds if at <= t + 1e-9), default=0)
+
+
+def robot_logs(run_dir: Path) -> dict[str, str]:
+    return {p.stem.split("@", 1)[1].split("~", 1)[0]: p.read_text(errors="replace")
+            for p in sorted((run_dir / "logs").glob("robot@*.log"))}  # fmt: skip
+
+
+def work(reports: list[Report]) -> list[Report]:
+    """The reports that advanced a task: completed, or more sub-tasks done than that robot reported before."""
+    best: dict[tuple[str, str], int] = {}
+    out = []
+    for r in sorted(reports, key=lambda r: r.t):
+        key = (r.robot, r.task)
+        if r.state == "completed" or r.done > best.get(key, 0):
+            out.append(r)
+        best[key] = max(best.get(key, 0), r.done)
+    return out
+
+
+def _exactly_once(run, chaos, reports: list[Report], logs: dict[str, str], audit) -> Invariant:
+    problems = []
+    completions = collections.Counter(e["task_id"] for e in audit if e["state"] == "completed")
+    by_wire: dict[str, set[str]] = collections.defaultdict(set)
+    for r in reports:
+        if r.state == "completed":
+            by_wire[r.task].add(r.robot)
+    by_log: dict[str, set[str]] = collections.defaultdict(set)
+    for robot, text in logs.items():
+        for line in text.splitlines():
+            m = _COMPLETED.search(line)
+            if m:
+                by_log[m.group(1)].add(robot)
+    for task in run.task_ids:
+        final = chaos.final.get(task, {})
+        n = completions.get(task, 0)
+        if final.get("state") != "completed" or n != 1:
+            problems.append(f"{task}: {final.get('state', 'no record')}, {n} completion(s) in the audit log")
+        for where, seen in (("on the wire", by_wire[task]), ("in the robots' logs", by_log[task])):
+            if len(seen) != 1 or (final.get("robot") and seen != {final["robot"]}):
+                problems.append(f"{task}: completed by {', '.join(sorted(seen)) or 'nobody'} {where}, "
+                                f"the record says {final.get('robot')}")  # fmt: skip
+    detail = "; ".join(problems) or f"{len(run.task_ids)} task(s), each completed once, by the robot of its record"
+    return Invariant("every task completed exactly once", not problems and bool(run.task_ids), detail)
+
+
+def holding_spans(samples: dict[str, list[tuple[float, str | None]]], gap: float, info_s: float = 2.0):
+    """task -> [(robot, from, to)] from the robots' claims; a silence longer than ``gap`` ends a span one
+    info period after the last word before it (by the lease rule the robot held nothing after that)."""
+    out: dict[str, list[tuple[str, float, float]]] = collections.defaultdict(list)
+    for robot, heard in samples.items():
+        current, since, last = None, 0.0, 0.0
+        for t, task in sorted(heard, key=lambda s: s[0]):
+            if current is not None and (task != current or t - last > gap):
+                out[current].append((robot, since, min(t, last + info_s) if t - last > gap else t))
+                current = None
+            if task is not None and current is None:
+                since = t
+            current, last = task, t
+        if current is not None:
+            out[current].append((robot, since, last))
+    return out
+
+
+def _no_double_holders(run, chaos, reports: list[Report], rounds) -> Invariant:
+    spans = holding_spans(chaos.claims.samples if chaos.claims else {}, gap=LEASE_S)
+    problems = double_holders(spans)
+    for r in work(reports):
+        newer = latest_round(rounds.get(r.task, []), r.t)
+        if r.round < newer:
+            problems.append(f"{r.robot} advanced {r.task} ({r.state}, {r.done} done) in round {r.round} at "
+                            f"t={r.t:.1f}, after its station had announced round {newer}")  # fmt: skip
+    n = sum(len(v) for v in spans.values())
+    detail = "; ".join(problems) or f"{n} holding span(s) of {len(spans)} task(s); no work in a superseded round"
+    return Invariant("no two robots held a task at the same simulated time", not problems and bool(spans), detail)
+
+
+def _no_stale_award(audit, rounds, acks, reports: list[Report]) -> Invariant:
+    problems = []
+    previous: dict[str, tuple[str, str | None]] = {}
+    took = 0
+    for e in audit:
+        task, state, robot = e["task_id"], e["state"], e.get("robot")
+        before = previous.get(task, ("", None))
+        previous[task] = (state, robot)
+        if state not in HELD or (before[0] in HELD and before[1] == robot):
+            continue
+        took += 1
+        newest = latest_round(rounds.get(task, []), e["t"])
+        accepted = {r for t_, r, who, _ in acks if t_ == task and who == robot}
+        reported = {r.round for r in reports if r.task == task and r.robot == robot}
+        if newest and newest not in accepted | reported and not any(r > newest for r in accepted | reported):
+            problems.append(f"{task}: {robot} became the holder at t={e['t']:.1f} ({e['reason']}) but accepted "
+                            f"only round(s) {sorted(accepted) or '-'} after round {newest} was announced")  # fmt: skip
+    detail = "; ".join(problems) or f"{took} hand-over(s), each to a robot that accepted the latest round"
+    return Invariant("no award accepted after its task was re-auctioned", not problems, detail)
+
+
+def holds(logs: dict[str, str]) -> dict[str, list[dict[str, Any]]]:
+    """robot -> [{task, round, t, answered_t, outcome}] from its own ``lease:`` log lines."""
+    out: dict[str, list[dict[str, Any]]] = collections.defaultdict(list)
+    for robot, text in logs.items():
+        for line in text.splitlines():
+            if m := _HOLD.search(line):
+                out[robot].append({"task": m.group(1), "round": int(m.group(2)), "t": float(m.group(3))})
+            elif (m := _ANSWER.search(line)) and out[robot] and "answered_t" not in out[robot][-1]:
+                out[robot][-1].update(answered_t=float(m.group(3)), outcome=m.group(4))
+    return out
+
+
+def _holder_at(audit, task: str, robot: str, t: float) -> bool:
+    state = None
+    for e in audit:
+        if e["task_id"] == task and e["t"] <= t:
+            state = (e["state"], e.get("robot"))
+    return state is not None and state[0] in HELD and state[1] == robot
+
+
+def _partitioned_hold(run, chaos, reports: list[Report], logs, audit) -> Invariant:
+    problems, checked = [], 0
+    seen = holds(logs)
+    for host, down, up in chaos.outages:
+        if up - down <= LEASE_S:
+            continue
+        for robot in (r for r, h in chaos.placement.items() if h == host):
+            held = [t for t in run.task_ids if _holder_at(audit, t, robot, down)]
+            for task in held:
+                checked += 1
+                hold = next((h for h in seen.get(robot, []) if h["task"] == task and h["t"] >= down), None)
+                if hold is None or "answered_t" not in hold:
+                    problems.append(f"{robot} held {task} when host {host} was cut off ({down:.1f}-{up:.1f}) but "
+                                    f"logged {'no hold' if hold is None else 'no answer'}")  # fmt: skip
+                    continue
+                moved = [r for r in work(reports) if r.robot == robot and r.task == task
+                         and down + LEASE_S < r.t < hold["answered_t"]]  # fmt: skip
+                if moved:
+                    problems.append(f"{robot} advanced {task} while on hold: t={moved[0].t:.1f}")
+    detail = "; ".join(problems) or (
+        f"{checked} robot(s) holding a task held until their station answered"
+        if checked
+        else "no robot held a task through an outage longer than the lease"
+    )
+    return Invariant("a partitioned robot stops and holds (lease rule)", not problems, detail)
+
+
+def convergence(run, chaos) -> list[dict[str, Any]]:
+    """For each outage: when (simulated seconds after the heal) every robot of the host was heard again
+    with a claim its station's record agrees with; None where one never was."""
+    audit = _audit(chaos)
+    samples = chaos.claims.samples if chaos.claims else {}
+    out = []
+    for host, down, up in chaos.outages:
+        worst: float | None = 0.0
+        for robot in (r for r, h in chaos.placement.items() if h == host):
+            agreed = None
+            for t, task in sorted(samples.get(robot, []), key=lambda s: s[0]):
+                if t < up:
+                    continue
+                mine = {x for x in run.task_ids if _holder_at(audit, x, robot, t)}
+                if (task is None and not mine) or (task is not None and task in mine):
+                    agreed = t
+                    break
+            worst = None if agreed is None or worst is None else max(worst, agreed - up)
+        out.append({"host": host, "down": round(down, 3), "up": round(up, 3),
+                    "converged_s": None if worst is None else round(worst, 3)})  # fmt: skip
+    return out
+
+
+def _converged(run, chaos) -> Invariant:
+    figures = convergence(run, chaos)
+    late = [f for f in figures if f["converged_s"] is None or f["converged_s"] > CONVERGE_BOUND_S]
+    worst = max((f["converged_s"] for f in figures if f["converged_s"] is not None), default=None)
+    detail = (
+        "; ".join(f"host {f['host']} healed at t={f['up']:g}: " + ("never agreed" if f["converged_s"] is None
+                  else f"agreed after {f['converged_s']:g} s") for f in late)
+        or (f"{len(figures)} heal(s), the slowest agreed after {worst:g} s (bound {CONVERGE_BOUND_S:g} s)"
+            if figures else "no outage")
+    )  # fmt: skip
+    return Invariant(f"converged within {CONVERGE_BOUND_S:g} s of each heal", not late, detail)
+
+
+def check(run, chaos) -> list[Invariant]:
+    """The partition invariants of a finished run on namespace hosts (see the module docstring)."""
+    reports = sorted(chaos.reports.reports, key=lambda r: r.t) if chaos.reports else []
+    audit = _audit(chaos)
+    rounds = announced_rounds(audit)
+    logs = robot_logs(run.dir)
+    acks = chaos.reports.acks if chaos.reports else set()
+    return [
+        _exactly_once(run, chaos, reports, logs, audit),
+        _no_double_holders(run, chaos, reports, rounds),
+        _no_stale_award(audit, rounds, acks, reports),
+        _partitioned_hold(run, chaos, reports, logs, audit),
+        _converged(run, chaos),
+    ]
