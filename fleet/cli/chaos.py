@@ -37,18 +37,48 @@ def chaos(
     sim_time_limit: Annotated[
         float | None, typer.Option("--sim-time-limit", help="Stop each run after this many simulated seconds.")
     ] = None,
+    hosts: Annotated[
+        int,
+        typer.Option(
+            "--hosts",
+            help="Spread the fleet over 2 or 3 network-namespace hosts (root): world and "
+            "stations on A, robots on B (and C); allows link faults (partition:b@T:S, flap:b@T:S, "
+            "link-loss:b=0.3, link-delay:b=200~50).",
+        ),
+    ] = 0,
+    tls: Annotated[bool, typer.Option("--tls", help="With --hosts: routers connect over mutual TLS with ACL.")] = False,
+    speed: Annotated[
+        float | None, typer.Option("--speed", help="Run the world's clock free at this many simulated s per wall s.")
+    ] = None,
 ) -> None:
     """Run a fleet with faults from a seeded schedule; print whether every invariant held."""
     from fleet.chaos.harness import run_once
     from fleet.chaos.plan import FaultSpecError, parse_spec
     from fleet.run.scenario import ScenarioError, load, with_overrides
 
+    if hosts not in (0, 2, 3) or (tls and not hosts):
+        typer.echo(f"error: --hosts {hosts}{' --tls' if tls else ''}: give --hosts 2 or 3 (--tls needs it)", err=True)
+        raise typer.Exit(2)
+    clock = {"clock": "free", "speed": speed} if speed is not None else {}
     try:
-        plan = parse_spec(faults)
-        base = with_overrides(load(scenario), seed=seed, sim_time_limit_s=sim_time_limit)
+        if hosts:
+            from fleet.chaos.hosts import split_spec
+
+            plan = split_spec(faults, hosts)[1]
+        else:
+            plan = parse_spec(faults)
+        base = with_overrides(load(scenario), seed=seed, sim_time_limit_s=sim_time_limit, **clock)
     except (FaultSpecError, ScenarioError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
+    if hosts:
+        from fleet.chaos.netns import NetnsError, require
+
+        try:
+            require(nft="link-loss" in faults)
+        except NetnsError as exc:
+            typer.echo(f"error: --hosts: {exc}", err=True)
+            raise typer.Exit(2) from None
     if not 0 <= soak <= 24 * 60:
         typer.echo(f"error: --soak {soak:g}: give 0..1440 minutes", err=True)
         raise typer.Exit(2)
@@ -60,12 +90,18 @@ def chaos(
     def say(text: str) -> None:
         typer.echo(text)
 
-    say(f"chaos: {base.name}, seed {base.seed}, faults: {plan}")
+    say(f"chaos: {base.name}, seed {base.seed}, faults: {faults if hosts else plan}")
     deadline = time.monotonic() + soak * 60
     runs = []
     while True:
         sc = with_overrides(base, seed=base.seed + len(runs))
-        result = run_once(sc, out / f"seed-{sc.seed}" if soak else out, plan, on_line=say)
+        where = out / f"seed-{sc.seed}" if soak else out
+        if hosts:
+            from fleet.chaos.hosts import HostsPlan, run_hosts
+
+            result = run_hosts(sc, where, faults, HostsPlan(hosts, tls), on_line=say)
+        else:
+            result = run_once(sc, where, plan, on_line=say)
         runs.append(result)
         say(result["report"])
         if not soak or time.monotonic() >= deadline:
@@ -94,7 +130,7 @@ def _figures(runs: list[dict], plan, soak: float) -> dict:
             if not i["held"]:
                 broken[i["name"]] = broken.get(i["name"], 0) + 1
     return {
-        "faults": str(plan),
+        "faults": runs[0]["faults"] if runs else str(plan),
         "soak_minutes": soak,
         "runs": len(runs),
         "seeds": [r["seed"] for r in runs],
