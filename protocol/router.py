@@ -13,7 +13,7 @@ import threading
 
 import zenoh
 
-from .transport import TransportError, TransportSettings
+from .transport import TransportError, TransportSettings, zenoh_reason
 
 log = logging.getLogger("btfleet.router")
 DEFAULT_LISTEN = "tcp/127.0.0.1:7447"
@@ -37,16 +37,31 @@ def run_router(
     try:
         session = zenoh.open(cfg)
     except zenoh.ZError as exc:
-        raise TransportError(f"cannot open the router on {', '.join(endpoints) or '(no endpoints)'}: {exc}") from exc
+        where = ", ".join(endpoints) or "(no endpoints)"
+        raise TransportError(f"cannot open the router on {where}: {zenoh_reason(exc)}") from exc
     settings.listen = endpoints
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: stop.set())
-    log.info("listening on %s%s", ", ".join(settings.listen), f", connected to {', '.join(connect)}" if connect else "")
+    # Zenoh connects in the background and keeps retrying an endpoint with nothing listening yet.
+    peers = f", connecting to {', '.join(connect)} (retrying until it answers)" if connect else ""
+    log.info("listening on %s%s", ", ".join(settings.listen), peers)
     print(f"router ready on {', '.join(settings.listen)}", flush=True)
     try:
+        linked: set[str] = set()
         while not stop.wait(0.5):
-            pass
+            if connect:
+                linked = _log_links(session, linked)
     finally:
         session.close()
         log.info("stopped")
+
+
+def _log_links(session: zenoh.Session, before: set[str]) -> set[str]:
+    """Log each router this one links to or loses (what ``--connect`` reached, once it answers)."""
+    now = {str(z) for z in session.info.routers_zid()}
+    for zid in sorted(now - before):
+        log.info("connected to router %s", zid)
+    for zid in sorted(before - now):
+        log.info("lost router %s (retrying)", zid)
+    return now

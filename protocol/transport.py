@@ -15,6 +15,7 @@ import collections
 import json
 import logging
 import os
+import re
 import threading
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -37,8 +38,21 @@ MODES = ("client", "peer", "router")
 LOG_FIRST = 10
 
 
+#: Exit status of every command that cannot open its session or reach the router.
+EXIT_UNREACHABLE = 2
+#: Exit status of a process whose configuration a restart would not fix (its listen endpoint is in use, say):
+#: sysexits' EX_CONFIG. Supervisors do not restart it.
+EXIT_CONFIG = 78
+_RUST_SOURCE = re.compile(r"\s+at\s+\S+\.rs:\d+\.?")
+
+
 class TransportError(RuntimeError):
     """Settings that cannot open a session, with the reason."""
+
+
+def zenoh_reason(exc: BaseException) -> str:
+    """Zenoh's error text without the Rust source locations it appends (``at /root/.cargo/...rs:61.``)."""
+    return _RUST_SOURCE.sub("", str(exc)).strip()
 
 
 def _split(value: str | None) -> list[str]:
@@ -142,7 +156,7 @@ def open_session(settings: TransportSettings) -> zenoh.Session:
         return zenoh.open(settings.zenoh_config())
     except zenoh.ZError as exc:
         where = ", ".join(settings.connect or settings.listen) or "(no endpoints)"
-        raise TransportError(f"cannot open a Zenoh {settings.mode} session on {where}: {exc}") from exc
+        raise TransportError(f"cannot open a Zenoh {settings.mode} session on {where}: {zenoh_reason(exc)}") from exc
 
 
 def certificate_name_of(role: str, id_: str) -> str:

@@ -28,6 +28,7 @@ from typing import Any
 
 from fleet.launch import proctab
 from fleet.launch.spec import ProcessSpec
+from protocol.transport import EXIT_CONFIG
 
 LIVE_STATES = ("starting", "running", "stopping")
 _READY_TAIL = 4096
@@ -286,7 +287,11 @@ class Supervisor:
             p.streak = 0
         failure = code != 0
         wanted = spec.restart == "always" or (spec.restart == "on-failure" and failure)
-        if wanted and p.streak < spec.max_restarts:
+        if wanted and code == EXIT_CONFIG:  # an endpoint in use, say: the same command would fail again
+            p.state = "failed"
+            p.reason = f"{reason} (a configuration error: not restarted)"
+            self.on_event(spec.name, p.reason)
+        elif wanted and p.streak < spec.max_restarts:
             p.streak += 1
             delay = spec.backoff_delay(p.streak)
             p.state, p.next_start = "backoff", now + delay

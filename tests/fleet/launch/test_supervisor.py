@@ -95,3 +95,28 @@ def test_unknown_dependency_and_duplicate_names_are_refused(tmp_path):
         Supervisor([spec(tmp_path, "a", [PY], after=["nope"])])
     with pytest.raises(ValueError, match="duplicate process name 'a'"):
         Supervisor([spec(tmp_path, "a", [PY]), spec(tmp_path, "a", [PY])])
+
+
+def test_a_router_on_a_port_in_use_is_not_restarted_and_says_why_without_rust_paths(tmp_path, supervisors):
+    """``address in use`` is not a failure a restart fixes: the router exits EX_CONFIG and stays failed."""
+    import socket
+
+    from protocol.transport import EXIT_CONFIG
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        router = spec(tmp_path, "router", btfleet_cmd("router", "--listen", f"tcp/127.0.0.1:{port}"),
+                      restart="on-failure", backoff_s=0.05, ready=Ready(line="router ready", timeout_s=30))  # fmt: skip
+        sup, events = supervisors(router)
+        error = sup.wait_started(timeout=40)
+        deadline = time.monotonic() + 5
+        while time.monotonic() < deadline:  # a restart, had there been one, would be due within 0.05 s
+            sup.poll()
+            time.sleep(0.05)
+    proc = sup.procs["router"]
+    assert error is not None and proc.state == "failed" and proc.exit_code == EXIT_CONFIG and proc.restarts == 0
+    assert ("router", f"exited with status {EXIT_CONFIG} (a configuration error: not restarted)") in events
+    log = (tmp_path / "router.log").read_text()
+    assert "Address already in use (os error 98)" in log and ".rs:" not in log and ".cargo" not in log
