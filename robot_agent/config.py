@@ -47,4 +47,7 @@ class RobotConfig:
     #: A directory the robots of a run share their distance fields through (planning/fields.py).
     field_cache: str | None = None
     connect_timeout_s: float = 20.0
+    #: What the robot drives: ``world`` (btfleet's world) or ``ros2`` (``ros2``: a platforms.ros2.Ros2Settings).
+    platform: str = "world"
+    ros2: object | None = None
     extra: dict = field(default_factory=dict)

@@ -38,6 +38,26 @@ def _pose(text: str | None):
         _fail(str(exc))
 
 
+def _ros2_settings(platform: str, namespace: str, domain: int, topics, twist_stamped: bool, spawn: bool):
+    """``--platform`` and the ``--ros-*`` options, checked before anything starts (ROS 2's modules only for ros2)."""
+    if platform not in ("world", "ros2"):
+        _fail(f"--platform {platform!r}: use world or ros2")
+    if platform == "world":
+        if topics or twist_stamped or spawn or namespace != "/":
+            _fail("the --ros-* options need --platform ros2")
+        return None
+    import importlib.util
+
+    if importlib.util.find_spec("rosbags") is None:
+        _fail("--platform ros2 needs the rosbags package: pip install 'btfleet[ros2]'")
+    from .platforms.ros2 import Ros2Settings
+
+    try:
+        return Ros2Settings.parse(namespace, domain, topics, twist_stamped, spawn)
+    except ValueError as exc:
+        _fail(str(exc))
+
+
 def run_robot(
     *,
     id_: str,
@@ -59,6 +79,13 @@ def run_robot(
     stuck_s: float = 30.0,
     seed: int = 0,
     field_cache: str | None = None,
+    platform: str = "world",
+    ros_namespace: str = "/",
+    ros_domain: int = 0,
+    ros_topic: list[str] | None = None,
+    ros_twist_stamped: bool = False,
+    ros_spawn: bool = False,
+    connect_timeout: float = 20.0,
     lease_ms: int | None = None,
     fleet: str = "default",
     connect: list[str] | None = None,
@@ -83,6 +110,7 @@ def run_robot(
         _fail(f"--cid-arch {cid_arch!r}: use default or paper")
     if tree is not None and not tree.is_file():
         _fail(f"--tree {tree}: no such file")
+    ros2 = _ros2_settings(platform, ros_namespace, ros_domain, ros_topic, ros_twist_stamped, ros_spawn)
     try:  # before anything heavy starts: another identity's certificate is refused at once
         settings = TransportSettings.from_env(connect=connect, listen=listen, mode=mode, lease_ms=lease_ms)
         check_certificate(settings, "robot", id_)
@@ -119,6 +147,9 @@ def run_robot(
         stuck_s=stuck_s,
         seed=seed,
         field_cache=field_cache or None,
+        connect_timeout_s=connect_timeout,
+        platform=platform,
+        ros2=ros2,
     )
     try:
         agent = RobotAgent(config, settings)

@@ -23,7 +23,6 @@ This module has no dependency beyond the standard library; messages and hashes a
 from __future__ import annotations
 
 import enum
-import hashlib
 import re
 import struct
 from dataclasses import dataclass
@@ -153,6 +152,8 @@ def endpoint_token(
 
 def gid(token: str) -> bytes:
     """A 16-byte GID for the entity whose liveliness token is ``token`` (unique as the token is)."""
+    import hashlib  # here: OpenSSL stays out of processes that never name a ROS 2 entity
+
     return hashlib.sha256(token.encode()).digest()[:GID_SIZE]
 
 

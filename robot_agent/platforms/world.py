@@ -62,6 +62,11 @@ class ZenohWorldPlatform(Platform):
                 return answers
             time.sleep(0.05)
 
+    def register(self) -> Pose:
+        """Register the body only (a platform that reads the robot's state elsewhere, ``--ros-spawn``)."""
+        self.spawn = self._register(self._timeout)
+        return self.spawn
+
     def register_again(self, resume: RobotResume | None) -> Pose:
         """Register with a restarted world, asking it to respawn the body as it was (``resume``)."""
         self.spawn = self._register(self._timeout, msgspec.structs.replace(self.registration, resume=resume))
