@@ -13,13 +13,13 @@ robot's planned path) and ``blackboard`` (each robot's blackboard entries).
 
 from __future__ import annotations
 
-import base64
 import collections
 import json
 import math
-from dataclasses import dataclass, field
 from typing import Any
 
+from fleet.dashboard import sections
+from fleet.dashboard.rows import RobotRow, TaskRow, base_task_id, num
 from protocol.codec import to_jsonable
 from protocol.messages import (
     AuctionAnnouncement,
@@ -45,123 +45,13 @@ from protocol.messages import (
 )
 from protocol.transport import Envelope, LivelinessChange
 
-SECTIONS = (
-    "clock", "map", "world", "robots", "tasks", "help", "bt", "trees", "stations", "meta", "paths", "blackboard",
-)  # fmt: skip
+SECTIONS = tuple(sections.BUILDERS)
 #: World events that are alerts on the map and in the alerts table.
 ALERT_EVENTS = ("collision", "battery_empty", "rejected")
 MAX_ALERTS = 50
 #: History for the time slider: one frame per ``HISTORY_PERIOD`` simulated seconds, at most ``HISTORY_FRAMES``.
 HISTORY_PERIOD = 0.5
 HISTORY_FRAMES = 7200
-
-
-def _num(value: float | None, digits: int = 3) -> float | str | None:
-    """A float rounded for the browser; infinities become the protocol's JSON names."""
-    if value is None:
-        return None
-    if not math.isfinite(value):
-        return "NaN" if math.isnan(value) else ("Infinity" if value > 0 else "-Infinity")
-    return round(value, digits)
-
-
-@dataclass
-class RobotRow:
-    """One line of the robots table, merged from RobotState, RobotInfo, Bid, HelpCall and liveliness."""
-
-    id: str
-    alive: bool | None = None
-    battery: float | None = None
-    docked: bool = False
-    dock_station: str | None = None
-    immobile: bool = False
-    distance: float = 0.0
-    task: str | None = None
-    task_state: str | None = None
-    last_bid: float | str | None = None
-    last_bid_task: str | None = None
-    cid_rows: int | None = None
-    cid_trained_at: float | None = None
-    capabilities: list[str] = field(default_factory=list)
-    help: str | None = None
-    collisions: int = 0
-
-    def state(self) -> str:
-        """A one-word summary for the table and the robot's label on the map."""
-        if self.alive is False:
-            return "offline"
-        if self.help:
-            return "help"
-        if self.immobile:
-            return "immobile"
-        if self.task:
-            return self.task_state or "committed"
-        if self.docked:
-            return "charging"
-        return "idle"
-
-    def as_json(self) -> dict[str, Any]:
-        return {
-            "id": self.id,
-            "state": self.state(),
-            "alive": self.alive,
-            "battery": _num(self.battery, 1),
-            "docked": self.docked,
-            "dock_station": self.dock_station,
-            "distance": _num(self.distance, 2),
-            "task": self.task,
-            "last_bid": self.last_bid,
-            "last_bid_task": self.last_bid_task,
-            "cid_rows": self.cid_rows,
-            "cid_trained_at": _num(self.cid_trained_at, 1),
-            "capabilities": self.capabilities,
-            "help": self.help,
-            "collisions": self.collisions,
-        }
-
-
-@dataclass
-class TaskRow:
-    """One line of the tasks table: state from TaskStatus/TaskList, start and goal from announcements,
-    predicted and actual dT/dB from the robot's TaskProgress."""
-
-    id: str
-    state: str = "queued"
-    station: str | None = None
-    robot: str | None = None
-    start: tuple[float, float] | None = None
-    goal: tuple[float, float] | None = None
-    progress: float = 0.0
-    dT_pred: float | None = None
-    dB_pred: float | None = None
-    dT_actual: float | None = None
-    dB_actual: float | None = None
-    round: int = 0
-    t: float = 0.0
-    reason: str = ""
-
-    def as_json(self) -> dict[str, Any]:
-        return {
-            "id": self.id,
-            "state": self.state,
-            "station": self.station,
-            "robot": self.robot,
-            "start": list(self.start) if self.start else None,
-            "goal": list(self.goal) if self.goal else None,
-            "progress": _num(self.progress, 3),
-            "dT_pred": _num(self.dT_pred, 2),
-            "dB_pred": _num(self.dB_pred, 2),
-            "dT_actual": _num(self.dT_actual, 2),
-            "dB_actual": _num(self.dB_actual, 2),
-            "round": self.round,
-            "t": _num(self.t, 2),
-            "reason": self.reason,
-        }
-
-
-def _base_task_id(auction_or_task: str) -> str:
-    """``s1-0007/r2`` -> ``s1-0007``: a transfer round is the same task."""
-    return auction_or_task.split("/r")[0]
 
 
 class FleetState:
@@ -208,7 +98,7 @@ class FleetState:
         version = self.versions[name]
         cached = self._cache.get(name)
         if cached is None or cached[0] != version:
-            cached = (version, json.dumps(getattr(self, f"_section_{name}")(), separators=(",", ":")))
+            cached = (version, json.dumps(sections.BUILDERS[name](self), separators=(",", ":")))
             self._cache[name] = cached
         return cached[1]
 
@@ -241,7 +131,7 @@ class FleetState:
         return row
 
     def task(self, task_id: str) -> TaskRow:
-        task_id = _base_task_id(task_id)
+        task_id = base_task_id(task_id)
         row = self.tasks.get(task_id)
         if row is None:
             row = self.tasks[task_id] = TaskRow(task_id)
@@ -425,8 +315,8 @@ class FleetState:
 
     def _on_bid(self, msg: Bid, env: Envelope) -> None:
         row = self.robot(msg.robot)
-        row.last_bid = "cannot" if str(msg.kind) == "cannot" else _num(msg.value, 3)
-        row.last_bid_task = _base_task_id(msg.auction_id)
+        row.last_bid = "cannot" if str(msg.kind) == "cannot" else num(msg.value, 3)
+        row.last_bid_task = base_task_id(msg.auction_id)
         if msg.evaluations and str(msg.kind) != "cannot":
             self._bids[(msg.robot, row.last_bid_task)] = msg
         self.touch("robots")
@@ -581,73 +471,6 @@ class FleetState:
             self._on_help_list(msg)
         elif isinstance(msg, BtTree):
             self.set_tree(msg)
-
-    # ---- sections -----------------------------------------------------------------------------------
-    def _section_clock(self) -> Any:
-        return self.clock
-
-    def _section_map(self) -> Any:
-        if self.grid is None:
-            return None
-        info = self.grid.info
-        return {
-            "name": info.name,
-            "resolution": info.resolution,
-            "width": info.width,
-            "height": info.height,
-            "origin": {"x": info.origin.x, "y": info.origin.y},
-            "data": base64.b64encode(self.grid.data).decode("ascii"),
-            "stations": [to_jsonable(s) for s in self.grid.stations],
-            "spawns": [to_jsonable(s) for s in self.grid.spawns],
-        }
-
-    def _section_world(self) -> Any:
-        return {
-            "t": self.clock["t"] if self.clock else None,
-            "robots": self.poses,
-            "obstacles": self.obstacles,
-            "stations": self.stations_static,
-        }
-
-    def _section_robots(self) -> Any:
-        return {rid: row.as_json() for rid, row in sorted(self.robots.items())}
-
-    def _section_tasks(self) -> Any:
-        return {tid: row.as_json() for tid, row in sorted(self.tasks.items())}
-
-    def _section_help(self) -> Any:
-        calls = sorted(self.help.values(), key=lambda h: (h["resolved"], -h["t"]))
-        return {"calls": calls, "alerts": list(self.alerts)}
-
-    def _section_bt(self) -> Any:
-        return self.bt
-
-    def _section_trees(self) -> Any:
-        return {rid: {"nodes": len(tree.nodes), "has_xml": bool(tree.xml)} for rid, tree in sorted(self.trees.items())}
-
-    def _section_paths(self) -> Any:
-        return self.paths
-
-    def _section_blackboard(self) -> Any:
-        return self.blackboards
-
-    def _section_stations(self) -> Any:
-        ids = sorted(set(self.station_info) | set(self.station_alive) | {s["id"] for s in self.stations_static})
-        out = {}
-        for sid in ids:
-            info = self.station_info.get(sid, {"id": sid})
-            out[sid] = {**info, "alive": self.station_alive.get(sid)}
-        return out
-
-    def _section_meta(self) -> Any:
-        return {
-            "fleet": self.fleet,
-            "received": self.received,
-            "dropped": dict(self.dropped),
-            "errors": dict(self.errors),
-            "prediction_errors": self.prediction_errors,
-            "history_frames": len(self.history),
-        }
 
     def history_since(self, t0: float = 0.0, t1: float = math.inf) -> list[dict[str, Any]]:
         return [f for f in self.history if t0 <= f["t"] <= t1]
