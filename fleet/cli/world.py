@@ -13,7 +13,8 @@ from world_server.params import WorldParams
 def world(
     fleet: options.Fleet = "default",
     map_: Annotated[
-        str, typer.Option("--map", help="Built-in map name (paper), a ROS map .yaml or a native .toml map.")
+        str,
+        typer.Option("--map", help="Built-in map (paper, warehouse, office: btfleet map list), ROS .yaml or .toml."),
     ] = "paper",
     seed: Annotated[int, typer.Option("--seed", help="Seed of every random choice (obstacles, spawns).")] = 0,
     speed: Annotated[
@@ -59,7 +60,7 @@ def world(
 
     from protocol.keys import WORLD_ID
     from protocol.logs import setup_logging
-    from protocol.transport import TransportError, check_certificate
+    from protocol.transport import EXIT_UNREACHABLE, TransportError, check_certificate
     from world_server.maps import MapError, load_map
     from world_server.params import ParamError
     from world_server.server import ServerOptions, serve
@@ -96,4 +97,8 @@ def world(
     world_ = World(wmap, seed=seed, params=params, obstacles=obstacles)
     opts = ServerOptions(lockstep=lockstep, speed=speed or 1.0, expect=expect, max_steps=max_steps, duration=duration,
                          ros2=ros2, ros_domain=ros_domain)  # fmt: skip
-    serve(world_, settings, fleet, opts)
+    try:
+        serve(world_, settings, fleet, opts)
+    except TransportError as exc:  # the router cannot be reached: one line, as every command says it
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(EXIT_UNREACHABLE) from None
