@@ -58,7 +58,7 @@ def dashboard(
     from fleet.dashboard.server import DashboardError, serve
     from fleet.dashboard.studio.app import make_app as studio_api
     from protocol.logs import setup_logging
-    from protocol.transport import TransportError
+    from protocol.transport import EXIT_UNREACHABLE, TransportError
 
     setup_logging("dashboard", log_level, log_json)
     if not 0.5 <= rate <= 60:
@@ -76,6 +76,9 @@ def dashboard(
             rate=rate,
             mounts=apps,
         )
-    except (DashboardError, TransportError) as exc:
+    except DashboardError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
+    except TransportError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(EXIT_UNREACHABLE) from None
