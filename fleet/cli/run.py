@@ -25,6 +25,9 @@ def run(
     speed: Annotated[
         float | None, typer.Option("--speed", help="Free-running clock at X simulated seconds per wall second.")
     ] = None,
+    platform: Annotated[
+        str | None, typer.Option("--platform", help="world, or ros2: robots drive through ROS 2 topics (free clock).")
+    ] = None,
     cid_arch: Annotated[str | None, typer.Option("--cid-arch", help="Robots' CID network: default or paper.")] = None,
     cid_from: Annotated[
         Path | None, typer.Option("--cid-from", help="Results of an earlier run: start each robot from its CID.")
@@ -46,7 +49,7 @@ def run(
     if progress not in ("auto", "plain", "rich"):
         typer.echo(f"error: --progress {progress!r}: use auto, plain or rich", err=True)
         raise typer.Exit(2)
-    clock = "lockstep" if lockstep else ("free" if speed is not None else None)
+    clock = "lockstep" if lockstep else ("free" if speed is not None or platform == "ros2" else None)
     try:
         sc = with_overrides(
             load(scenario),
@@ -57,6 +60,7 @@ def run(
             seed=seed,
             clock=clock,
             speed=speed,
+            platform=platform,
             cid_arch=cid_arch,
             cid_from=str(cid_from) if cid_from else None,
             sim_time_limit_s=sim_time_limit,

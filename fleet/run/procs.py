@@ -16,6 +16,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import msgspec
+
 import robot_agent
 from fleet.launch.spec import ProcessSpec, Ready
 from fleet.launch.supervisor import Proc, Supervisor
@@ -115,6 +117,8 @@ class Commands:
             clock += ["--dt", f"{sc.dt:g}"]
         if sc.obstacles is not None:
             clock += ["--obstacles", str(sc.obstacles)]
+        if sc.platform == "ros2":
+            clock.append("--ros2")
         return self.spec("world", "world", {"id": WORLD_ID, "map": map_arg, "clock": clock}, [])
 
     def stations(self, lay: generate.Layout) -> list[ProcessSpec]:
@@ -153,7 +157,11 @@ class Commands:
                 "max_v": f"{r.max_v:g}",
                 "battery": battery,
             }
-            specs.append(self.spec(f"robot@{r.id}", "robot", values))
+            spec = self.spec(f"robot@{r.id}", "robot", values)
+            if self.sc.platform == "ros2":  # each robot drives its simulated body through its ROS 2 topics
+                ros = ["--platform", "ros2", "--ros-namespace", f"/{r.id}", "--ros-spawn"]
+                spec = msgspec.structs.replace(spec, argv=[*spec.argv, *ros])
+            specs.append(spec)
         return specs
 
     def dashboard(self, port: int) -> ProcessSpec:

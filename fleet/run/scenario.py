@@ -148,6 +148,8 @@ class Scenario(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     map: str = "paper"
     seed: Annotated[int, msgspec.Meta(ge=0, le=2**31)] = 0
     clock: Literal["lockstep", "free"] = "lockstep"
+    #: What the robots drive: their world bodies directly, or through ROS 2 topics (world --ros2, docs/ros2.md).
+    platform: Literal["world", "ros2"] = "world"
     #: Free clock: simulated seconds per wall second.
     speed: Annotated[float, msgspec.Meta(gt=0, le=1e6)] = 20.0
     #: The world's step = clock tick = control period (s). 0.2 s (5 Hz control) keeps lockstep runs quick;
@@ -185,6 +187,7 @@ class Scenario(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
 
 _HINTS = {
     "clock": "use lockstep or free",
+    "platform": "use world or ros2",
     "cid_arch": "use default or paper",
     "pose": "[x, y] or [x, y, theta]",
     "start": "[x, y] or [x, y, theta] for robots, [x, y] for tasks",
@@ -278,6 +281,8 @@ def check(sc: Scenario) -> None:
             raise ScenarioError(
                 f"{src}: task[{i}].station: no station {task.station!r} (known: {', '.join(sorted(station_ids))})"
             )
+    if sc.platform == "ros2" and sc.clock == "lockstep":
+        raise ScenarioError(f'{src}: platform ros2 runs free-running (ROS 2 samples carry no step): clock = "free"')
     if sc.cid_from is not None and not Path(sc.cid_from).is_dir():
         raise ScenarioError(f"{src}: cid_from: no directory {sc.cid_from}")
 
