@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import socket
 import statistics
 import subprocess
 import sys
@@ -32,12 +31,7 @@ from protocol import keys  # noqa: E402
 from protocol.keys import WORLD_ID  # noqa: E402
 from protocol.messages import Award, Clock, Point, StepDone, TaskSubmission  # noqa: E402
 from protocol.transport import Envelope, Node, TransportSettings, open_session  # noqa: E402
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from tests.conftest import free_port, stop_all  # noqa: E402
 
 
 def wait_line(proc: subprocess.Popen, text: str, timeout: float = 30) -> None:
@@ -181,13 +175,7 @@ def main() -> None:
         clock.close()
     finally:
         stop.set()
-        for proc in procs:
-            proc.terminate()
-        for proc in procs:
-            try:
-                proc.wait(5)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+        stop_all(procs)
         router.close()
         tmp.cleanup()
 

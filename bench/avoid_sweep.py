@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from protocol.transport import TransportSettings, open_session  # noqa: E402
-from tests.conftest import free_port  # noqa: E402
+from tests.conftest import free_port, stop_all  # noqa: E402
 from tests.robot_agent.helpers import ScriptedStation  # noqa: E402
 from tests.world_server.client import WorldClient  # noqa: E402
 
@@ -90,13 +90,7 @@ def run_one(seed: int, count: int, tmp: Path) -> dict:
         for closer in (s, observer):
             if closer is not None:
                 closer.close()
-        for proc in procs:
-            proc.terminate()
-        for proc in procs:
-            try:
-                proc.wait(5)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+        stop_all(procs)
         router.close()
 
 

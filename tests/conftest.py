@@ -67,6 +67,20 @@ def btfleet_cmd(*args: str) -> list[str]:
     return [sys.executable, str(REPO / "cli.py"), *args]
 
 
+def stop_all(procs: list[subprocess.Popen], grace_s: float = 5.0) -> None:
+    """SIGTERM every process, then SIGKILL whatever is still running after ``grace_s`` (benches use it too)."""
+    for proc in procs:
+        if proc.poll() is None:
+            proc.terminate()
+    deadline = time.monotonic() + grace_s
+    for proc in procs:
+        try:
+            proc.wait(max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
 @pytest.fixture
 def spawn():
     """Start real OS processes; every one is terminated (then killed) at the end of the test."""
@@ -84,16 +98,8 @@ def spawn():
         return proc
 
     yield start
+    stop_all(procs)
     for proc in procs:
-        if proc.poll() is None:
-            proc.terminate()
-    deadline = time.monotonic() + 5
-    for proc in procs:
-        try:
-            proc.wait(max(0.1, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
         proc.stderr.close()
         os.unlink(proc.stderr.name)
 

@@ -15,7 +15,7 @@ from protocol import keys
 from protocol.codec import encode
 from protocol.keys import Keys
 from protocol.messages import Clock, DockAction, DockRequest, Point, StationInfo, TaskList, TaskQuery, TaskSubmission
-from station.server import SENDER_FIELD
+from station.refusals import SENDER_FIELD
 from tests.conftest import btfleet_cmd, wait_for
 from tests.reliability.fuzzer import SPEAKER, Fuzzer, discover, extra, per_key, rss_kb
 from tests.reliability.payloads import bad_payloads, impostors, valid_messages
