@@ -2,7 +2,10 @@
 
 A subtree's scope sees its parent's keys only through remapping (``port="{parent_key}"``) or, with
 ``_autoremap``, under the same names; literals given to a SubTree live in the subtree's own scope.
-``@key`` always addresses the root scope. Lookups happen only in leaves that ask: never in the tick path.
+``@key`` always addresses the root scope; keys starting with ``_`` are private to their scope (never
+autoremapped), as in BehaviorTree.CPP. Every write bumps the entry's sequence number
+(``sequence_id``), which ``WasEntryUpdated`` and friends compare. Lookups happen only in nodes that ask:
+never in the tick path of the control nodes.
 """
 
 from __future__ import annotations
@@ -15,10 +18,11 @@ _MISSING = object()
 class Blackboard:
     """One scope. ``remap`` maps local keys to parent keys; ``autoremap`` maps every other key to itself."""
 
-    __slots__ = ("_data", "autoremap", "parent", "remap", "root")
+    __slots__ = ("_data", "_seq", "autoremap", "parent", "remap", "root")
 
     def __init__(self, parent: Blackboard | None = None, remap: dict[str, str] | None = None, autoremap=False):
         self._data: dict[str, Any] = {}
+        self._seq: dict[str, int] = {}
         self.parent = parent
         self.remap = dict(remap or {})
         self.autoremap = autoremap
@@ -37,7 +41,7 @@ class Blackboard:
                 return scope, key
             if key in scope.remap:
                 key = scope.remap[key]
-            elif not scope.autoremap:
+            elif not scope.autoremap or key[:1] == "_":
                 return scope, key
             scope = parent
 
@@ -53,6 +57,18 @@ class Blackboard:
     def set(self, key: str, value: Any) -> None:
         scope, real = self._resolve(key)
         scope._data[real] = value
+        scope._seq[real] = scope._seq.get(real, 0) + 1
+
+    def unset(self, key: str) -> None:
+        """Remove an entry (nothing happens when there is none)."""
+        scope, real = self._resolve(key)
+        scope._data.pop(real, None)
+        scope._seq.pop(real, None)
+
+    def sequence_id(self, key: str) -> int | None:
+        """How many times the entry was written, or ``None`` when there is no such entry."""
+        scope, real = self._resolve(key)
+        return scope._seq.get(real) if real in scope._data else None
 
     def __contains__(self, key: str) -> bool:
         scope, real = self._resolve(key)

@@ -19,6 +19,7 @@ from .leaves import Action, Condition, TwinGroup, TwinLeaf
 from .node import ACTION, CONDITION, Node
 from .ports import blackboard_key
 from .registry import NodeModel, Registry
+from .scripting.conditions import NodeScripts
 from .status import SUCCESS
 from .tree import Tree
 from .xml_io import Document, NodeSpec, check, load, loads, models_for
@@ -68,6 +69,7 @@ def build(
                 node = TwinLeaf(group, spec.name or spec.id)
         node.blackboard = bb
         node.source = (spec.file, spec.line)
+        _attach_scripts(node, spec)
         for child in spec.children:
             node.add(make(child, bb))
         return node
@@ -97,7 +99,7 @@ def build(
             if key is not None:
                 sub_bb.remap[port] = key
             else:
-                sub_bb._data[port] = text  # a literal lives in the subtree's own scope, as a string
+                sub_bb.set(port, subtree_literal(text))  # a literal lives in the subtree's own scope
         node = SubTree(spec.name, spec.id)
         node.type_id = "SubTree"
         node.remapping = dict(spec.ports)
@@ -105,6 +107,7 @@ def build(
         node.blackboard = bb
         node.scope = sub_bb
         node.source = (spec.file, spec.line)
+        _attach_scripts(node, spec)
         node.add(make(doc.trees[spec.id].root, sub_bb))
         return node
 
@@ -118,7 +121,33 @@ def build(
                 for s in missing
             ]
         )
-    return Tree(root, clock=clock, interval=interval, blackboard=root_bb, name=main)
+    return Tree(root, clock=clock, interval=interval, blackboard=root_bb, name=main, enums=reg.enums)
+
+
+def _attach_scripts(node: Node, spec: NodeSpec) -> None:
+    """The node's ``_skipIf`` ... ``_post`` scripts (``check`` has already refused bad ones)."""
+    scripts = NodeScripts.from_attributes(spec.other)
+    if scripts is not None:
+        target = node.group.impl if isinstance(node, TwinLeaf) else node
+        target.scripts = scripts
+
+
+def subtree_literal(text: str):
+    """A literal SubTree port as BehaviorTree.CPP stores it: an int, else a double, else the text."""
+    stripped = text.strip()
+    if stripped and "." not in stripped and "e" not in stripped.lower():
+        try:
+            return int(stripped, 10)
+        except ValueError:
+            pass
+    if stripped:
+        try:
+            value = float(stripped)
+        except ValueError:
+            return text
+        if stripped.lower() not in ("nan", "inf", "-inf", "infinity", "-infinity", "+inf"):
+            return value
+    return text
 
 
 class _Unimplemented(Action):

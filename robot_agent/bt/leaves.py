@@ -9,6 +9,9 @@
   or the node (to read its ports); a function Action *is* its parent's tick callable, with no wrapper.
 * ``Flipper`` (the seed's Algorithm 8): SUCCESS, FAILURE, SUCCESS, ... on successive ticks.
 * ``TwinLeaf``: one position of a group of attached leaves sharing one implementation and one status.
+
+A leaf keeps a status (``Node.status``) only when something reads it: its own ``StatefulAction`` logic,
+its pre/post-condition scripts, a ``halt`` to call, or a parent that asks (Repeat, the async sequences).
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ from functools import partial
 
 from .errors import TickError
 from .node import ACTION, CONDITION, Leaf
-from .status import COMPLETED, FAILURE, NAMES, RUNNING, SUCCESS
+from .status import COMPLETED, FAILURE, IDLE, NAMES, RUNNING, SKIPPED, SUCCESS
 
 
 class Action(Leaf):
@@ -29,11 +32,9 @@ class Action(Leaf):
 
 
 class StatefulAction(Action):
-    """An action that runs over several ticks and can be halted."""
+    """An action that runs over several ticks and can be halted (BehaviorTree.CPP's StatefulActionNode)."""
 
-    def __init__(self, name: str | None = None) -> None:
-        super().__init__(name)
-        self._running = False
+    keeps_status = True
 
     def on_start(self) -> int:
         raise NotImplementedError
@@ -45,18 +46,25 @@ class StatefulAction(Action):
         """Clean up when halted while RUNNING (default: nothing)."""
 
     def tick(self) -> int:
-        s = self.on_running() if self._running else self.on_start()
-        self._running = s == RUNNING and s is not True
+        prev = self.status
+        if prev == IDLE:
+            s = self.on_start()
+        elif prev == RUNNING:
+            s = self.on_running()
+        else:
+            return prev  # finished and not reset by its parent: BehaviorTree.CPP returns the same again
+        if s != SKIPPED:
+            self.status = s
         return s
 
     @property
     def running(self) -> bool:
-        return self._running
+        return self.status == RUNNING
 
     def halt(self) -> None:
-        if self._running:
-            self._running = False
+        if self.status == RUNNING:
             self.on_halted()
+        self.status = IDLE
 
 
 def _condition_result(node: Leaf, value) -> int:
@@ -111,7 +119,7 @@ class FunctionAction(Action):
         self.fn = fn
         self._call = partial(fn, self) if _takes_node(fn) else fn
 
-    def fast_tick(self):
+    def tick_callable(self):
         return self._call
 
     def tick(self) -> int:
@@ -125,34 +133,6 @@ class FunctionCondition(Condition):
         super().__init__(name)
         self.fn = fn
         self.check = partial(fn, self) if _takes_node(fn) else fn
-
-
-def _success() -> int:
-    return SUCCESS
-
-
-def _failure() -> int:
-    return FAILURE
-
-
-class AlwaysSuccess(Action):
-    type_id = "AlwaysSuccess"
-
-    def tick(self) -> int:
-        return SUCCESS
-
-    def fast_tick(self):
-        return _success
-
-
-class AlwaysFailure(Action):
-    type_id = "AlwaysFailure"
-
-    def tick(self) -> int:
-        return FAILURE
-
-    def fast_tick(self):
-        return _failure
 
 
 class Flipper(Leaf):
@@ -192,8 +172,8 @@ class TwinLeaf(Leaf):
         self.kind = group.impl.kind
         self.type_id = group.impl.type_id
         self.ports = group.impl.ports
-        super().__init__(name or group.impl.name)
         self.group = group
+        super().__init__(name or group.impl.name)
         self.twin = group.name
         group.members.append(self)
 
@@ -209,6 +189,27 @@ class TwinLeaf(Leaf):
         self.group.status = s
         return s
 
+    @property
+    def status(self) -> int:
+        """The shared implementation's stored status."""
+        return self.group.impl.status
+
+    @status.setter
+    def status(self, value: int) -> None:
+        self.group.impl.status = value
+
+    @property
+    def stateful(self) -> bool:
+        return self.group.impl.stateful
+
+    def fast_tick(self, keep: bool = False):
+        if keep:
+            self._impl_tick = self.group.impl.fast_tick(True)
+        return self.tick
+
+    def reset(self) -> None:
+        self.group.impl.reset()
+
     def halt(self) -> None:
         self.group.impl.halt()
 
@@ -222,8 +223,6 @@ class TwinLeaf(Leaf):
 __all__ = [
     "RUNNING",
     "Action",
-    "AlwaysFailure",
-    "AlwaysSuccess",
     "Condition",
     "Flipper",
     "FunctionAction",

@@ -72,7 +72,9 @@ class Port:
     def type_name(self) -> str:
         if self.cpp_type:
             return self.cpp_type
-        return CPP_TYPE_NAMES.get(self.type, getattr(self.type, "__name__", "std::string"))
+        if self.type in CPP_TYPE_NAMES:
+            return CPP_TYPE_NAMES[self.type]
+        return getattr(self.type, "cpp_type", None) or getattr(self.type, "__name__", "std::string")
 
 
 def _make(direction: str):

@@ -16,13 +16,13 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
-from .controls import Fallback, Parallel, ReactiveFallback, ReactiveSequence, Sequence, SequenceWithMemory
-from .decorators import ForceFailure, ForceSuccess, Inverter, Repeat, RetryUntilSuccessful, Timeout
-from .leaves import AlwaysFailure, AlwaysSuccess, Flipper, FunctionAction, FunctionCondition
+from . import actions, controls, decorators
+from .leaves import Flipper, FunctionAction, FunctionCondition
 from .node import ACTION, CONDITION, CONTROL, DECORATOR, SUBTREE, Node
 from .ports import Port
 
-#: The seed's names (and BehaviorTree.CPP 3 spellings) accepted on load, saved under the right-hand name.
+#: The seed's names (and BehaviorTree.CPP's old spellings, which its factory still registers: SequenceStar,
+#: RetryUntilSuccesful) accepted on load, saved under the right-hand name.
 ALIASES = {
     "Selector": "Fallback",
     "Invert": "Inverter",
@@ -55,7 +55,11 @@ class NodeModel:
 
     @property
     def arity(self) -> tuple[int, int | None]:
-        return {CONTROL: (1, None), DECORATOR: (1, 1)}.get(self.kind, (0, 0))
+        """(fewest, most) children; ``None``: any number. A node class may narrow its kind's."""
+        default = {CONTROL: (1, None), DECORATOR: (1, 1)}.get(self.kind, (0, 0))
+        if isinstance(self.factory, type) and issubclass(self.factory, Node) and self.kind in (CONTROL, DECORATOR):
+            return self.factory.arity
+        return default
 
     def create(self, name: str | None = None) -> Node:
         if self.factory is None:
@@ -71,27 +75,67 @@ def _builtin(cls, kind: str, cpp: bool = True) -> NodeModel:
     return NodeModel(cls.type_id, kind, cls.ports, cls, builtin=True, cpp_builtin=cpp)
 
 
+_CONTROLS = (
+    controls.Sequence,
+    controls.ReactiveSequence,
+    controls.SequenceWithMemory,
+    controls.AsyncSequence,
+    controls.Fallback,
+    controls.ReactiveFallback,
+    controls.AsyncFallback,
+    controls.Parallel,
+    controls.ParallelAll,
+    controls.IfThenElse,
+    controls.WhileDoElse,
+    controls.TryCatch,
+    controls.Switch2,
+    controls.Switch3,
+    controls.Switch4,
+    controls.Switch5,
+    controls.Switch6,
+)
+_DECORATORS = (
+    decorators.Inverter,
+    decorators.ForceSuccess,
+    decorators.ForceFailure,
+    decorators.KeepRunningUntilFailure,
+    decorators.Repeat,
+    decorators.RetryUntilSuccessful,
+    decorators.Timeout,
+    decorators.Delay,
+    decorators.RunOnce,
+    decorators.Precondition,
+    decorators.LoopInt,
+    decorators.LoopBool,
+    decorators.LoopDouble,
+    decorators.LoopString,
+    decorators.SkipUnlessUpdated,
+    decorators.WaitValueUpdate,
+)
+_ACTIONS = (
+    actions.AlwaysSuccess,
+    actions.AlwaysFailure,
+    actions.ScriptAction,
+    actions.SetBlackboard,
+    actions.UnsetBlackboard,
+    actions.Sleep,
+    actions.WasEntryUpdated,
+)
+_CONDITIONS = (actions.ScriptCondition,)
+
 BUILTINS: dict[str, NodeModel] = {
     m.id: m
     for m in (
-        _builtin(Sequence, CONTROL),
-        _builtin(ReactiveSequence, CONTROL),
-        _builtin(SequenceWithMemory, CONTROL),
-        _builtin(Fallback, CONTROL),
-        _builtin(ReactiveFallback, CONTROL),
-        _builtin(Parallel, CONTROL),
-        _builtin(Inverter, DECORATOR),
-        _builtin(ForceSuccess, DECORATOR),
-        _builtin(ForceFailure, DECORATOR),
-        _builtin(Repeat, DECORATOR),
-        _builtin(RetryUntilSuccessful, DECORATOR),
-        _builtin(Timeout, DECORATOR),
-        _builtin(AlwaysSuccess, ACTION),
-        _builtin(AlwaysFailure, ACTION),
+        *(_builtin(c, CONTROL) for c in _CONTROLS),
+        *(_builtin(d, DECORATOR) for d in _DECORATORS),
+        *(_builtin(a, ACTION) for a in _ACTIONS),
+        *(_builtin(c, CONDITION) for c in _CONDITIONS),
         # the seed's Flipper is ours: BehaviorTree.CPP needs it declared in <TreeNodesModel>
         _builtin(Flipper, CONDITION, cpp=False),
     )
 }
+#: The node IDs BehaviorTree.CPP 4.10's factory registers (43): ours, SubTree, and the old spellings.
+CPP_BUILTIN_IDS = frozenset([m.id for m in BUILTINS.values() if m.cpp_builtin] + ["SubTree", "SequenceStar"])
 
 
 def canonical_id(node_id: str) -> str:
@@ -103,6 +147,17 @@ class Registry:
 
     def __init__(self, builtins: bool = True) -> None:
         self._models: dict[str, NodeModel] = dict(BUILTINS) if builtins else {}
+        #: Scripting enums (BehaviorTree.CPP's ``registerScriptingEnum``): name -> int.
+        self.enums: dict[str, int] = {}
+
+    def register_enum(self, name: str, value: int) -> None:
+        """A name scripts (and Switch cases, and ports) read as the integer ``value``."""
+        self.enums[name] = int(value)
+
+    def register_enums(self, enum_class) -> None:
+        """Every member of an ``enum.IntEnum`` (or ``Enum`` of ints), by its name."""
+        for member in enum_class:
+            self.register_enum(member.name, int(member.value))
 
     def get(self, node_id: str) -> NodeModel | None:
         return self._models.get(canonical_id(node_id))
@@ -171,4 +226,5 @@ class Registry:
     def copy(self) -> Registry:
         other = Registry(builtins=False)
         other._models = dict(self._models)
+        other.enums = dict(self.enums)
         return other

@@ -15,6 +15,7 @@ IDLE: Final = int(Status.IDLE)
 RUNNING: Final = int(Status.RUNNING)
 SUCCESS: Final = int(Status.SUCCESS)
 FAILURE: Final = int(Status.FAILURE)
+SKIPPED: Final = int(Status.SKIPPED)
 
 #: SUCCESS and FAILURE: the statuses of a node that finished.
 COMPLETED: Final = frozenset((SUCCESS, FAILURE))
@@ -33,7 +34,27 @@ def parse_status(text: str) -> int:
     try:
         return _BY_NAME[str(text).strip().lower()]
     except KeyError:
-        raise ValueError(f"unknown status {text!r}: use success, failure, running or idle") from None
+        raise ValueError(f"unknown status {text!r}: use success, failure, running, skipped or idle") from None
 
 
-__all__ = ["COMPLETED", "FAILURE", "IDLE", "NAMES", "RUNNING", "SUCCESS", "Status", "parse_status", "status_name"]
+def node_status(text: str) -> int:
+    """A port of type ``BT::NodeStatus``: ``SUCCESS``, ``FAILURE``, ``RUNNING``, ``SKIPPED`` or ``IDLE``."""
+    return parse_status(text)
+
+
+node_status.cpp_type = "BT::NodeStatus"
+
+
+__all__ = [
+    "COMPLETED",
+    "FAILURE",
+    "IDLE",
+    "NAMES",
+    "RUNNING",
+    "SKIPPED",
+    "SUCCESS",
+    "Status",
+    "node_status",
+    "parse_status",
+    "status_name",
+]

@@ -1,7 +1,10 @@
 """A runnable tree: the root's only child, its node ids, clock, blackboard, tick loop and observers.
 
 Node ids are the depth-first order of the nodes (``protocol``'s ``BtNode.id``). ``tick()`` is the hot
-path: one call into the compiled root, a counter, and one check for observers. The per-tick snapshot
+path: one call into the compiled root, a counter, and one check for observers. It is BehaviorTree.CPP's
+``tickOnce()``: while the root is RUNNING and a node asked for a wake-up (an interruptible Repeat,
+Retry or async sequence between two cycles), the root is ticked again at once; unlike BehaviorTree.CPP,
+at most ``max_wakeups`` times, so a tick always returns. The per-tick snapshot
 (which nodes the tick reached, with what status) is rebuilt only when someone asks for it, so a tree
 with no observer pays nothing for them.
 """
@@ -16,7 +19,7 @@ from .clock import ManualClock
 from .errors import TickError
 from .leaves import TwinGroup, TwinLeaf
 from .node import Node
-from .status import FAILURE, IDLE, NAMES, RUNNING, SUCCESS
+from .status import FAILURE, IDLE, NAMES, RUNNING, SKIPPED, SUCCESS
 
 #: ``observer(tree, changes)``: called after every tick; ``changes`` lists (node id, status) pairs whose
 #: status differs from the previous tick's snapshot (un-reached nodes count as IDLE).
@@ -34,8 +37,16 @@ class Tree:
         interval: float = 0.1,
         blackboard: Blackboard | None = None,
         name: str = "MainTree",
+        enums: dict[str, int] | None = None,
+        max_wakeups: int = 1000,
     ) -> None:
         self.root = root
+        #: The wake-up signal every node shares (a one-item list: the cheapest mutable cell to test).
+        self.wake: list[bool] = [False]
+        self.enums: dict[str, int] = dict(enums or {})
+        self.max_wakeups = max_wakeups
+        #: Ticks that ended because ``max_wakeups`` re-ticks were not enough (BehaviorTree.CPP spins on).
+        self.wakeup_limit_hits = 0
         self.name = name
         self.clock = clock if clock is not None else ManualClock()
         self.interval = interval
@@ -58,12 +69,16 @@ class Tree:
         for node in reversed(self.nodes):  # children before parents: parents loop over compiled children
             node.compile(self)
         self._tick = root.fast_tick()
+        self._root_keeps = root.stateful
         self._observers: list[Observer] = []
         self._previous: dict[int, int] = {}
         self.last_snapshot: dict[int, int] = {}
         self.tick_count = 0
+        #: Passes from the root so far (a tick is one pass, plus one per wake-up): stamps what nodes record.
+        self.passes = 0
         self.status = IDLE
         self._next_due: float | None = None
+        self._passes: tuple[int, dict[int, int]] | None = None
 
     # ---- labels --------------------------------------------------------------------------------------
     def _make_labels(self) -> list[str]:
@@ -84,12 +99,49 @@ class Tree:
 
     # ---- ticking -------------------------------------------------------------------------------------
     def tick(self) -> int:
-        """Tick the root's child once; returns its status."""
+        """Tick the root's child (BehaviorTree.CPP's ``tickOnce``); returns its status."""
+        self.passes += 1
         s = self._tick()
+        if s == RUNNING and self.wake[0]:
+            s = self._woken()
         if s != SUCCESS and s != FAILURE and (s != RUNNING or s is True):
-            raise TickError(
-                f"the root {self.root.name!r} returned {s!r}; a node must return RUNNING, SUCCESS or FAILURE"
-            )
+            if s != SKIPPED:
+                raise TickError(
+                    f"the root {self.root.name!r} returned {s!r}; a node must return RUNNING, SUCCESS or FAILURE"
+                )
+        elif s != RUNNING and self._root_keeps:
+            self.root.status = IDLE
+        self.tick_count += 1
+        self.status = s
+        if self._observers:
+            self._notify()
+        return s
+
+    def _woken(self) -> int:
+        """Tick again while RUNNING and woken up (the signal is consumed each time it is looked at)."""
+        wake, tick = self.wake, self._tick
+        s = RUNNING
+        passes: dict[int, int] = {}
+        self._passes = (self.tick_count + 1, passes)  # what the earlier passes of this tick reached
+        for _ in range(self.max_wakeups):
+            if s != RUNNING or not wake[0]:
+                return s
+            wake[0] = False
+            self.root.collect(s, passes)
+            self.passes += 1
+            s = tick()
+        if s == RUNNING and wake[0]:
+            self.wakeup_limit_hits += 1  # the signal stays set: the next tick goes on where this one stopped
+        return s
+
+    def tick_exactly_once(self) -> int:
+        """One tick of the root, never again at once (BehaviorTree.CPP's ``tickExactlyOnce``)."""
+        self.passes += 1
+        s = self._tick()
+        if (s != SUCCESS and s != FAILURE and s != RUNNING and s != SKIPPED) or s is True:
+            raise TickError(f"the root {self.root.name!r} returned {s!r}; a node must return a status")
+        if s != RUNNING and s != SKIPPED and self._root_keeps:
+            self.root.status = IDLE
         self.tick_count += 1
         self.status = s
         if self._observers:
@@ -117,7 +169,7 @@ class Tree:
 
     def halt(self) -> None:
         """Halt every RUNNING node; the next snapshot is all IDLE."""
-        self.root.halt()
+        self.root.reset() if self._root_keeps else self.root.halt()
         self.status = IDLE
         if self._observers:
             self.last_snapshot = {}
@@ -131,6 +183,8 @@ class Tree:
         """Node id -> status for the nodes the last tick reached (twins not counted twice)."""
         out: dict[int, int] = {}
         if self.tick_count:
+            if self._passes is not None and self._passes[0] == self.tick_count:
+                out.update(self._passes[1])
             self.root.collect(self.status, out)
         return out
 

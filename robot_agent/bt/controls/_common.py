@@ -1,132 +1,250 @@
-"""The tick loops of the Sequence and Fallback families, the snapshot rule and the bad-status error.
+"""The tick loops of the Sequence and Fallback families, and the record composites keep for snapshots.
 
-A ``Chain`` ticks its children left to right and stops at the first one whose status is not ``passing``
-(SUCCESS for the Sequence family, FAILURE for the Fallback family). The loop is written once, in
-``chain_ticks``, and each family gets its copy with ``passing`` and ``deciding`` bound as closure
-constants (as fast to read as a literal, unlike an attribute). What a RUNNING or deciding child leaves
-behind is set by class attributes:
+A ``Chain`` ticks its children left to right and stops at the first one whose status is neither
+``passing`` (SUCCESS for the Sequence family, FAILURE for the Fallback family) nor SKIPPED. The loops are
+written once, in ``chain_ticks``, and each family gets its copy with ``passing`` and ``deciding`` bound as
+closure constants (as fast to read as a literal, unlike an attribute). There are three forms, chosen by
+class attributes, each BehaviorTree.CPP 4's:
 
-* ``reactive``: every tick starts at the first child, and a child left RUNNING by an earlier tick is
-  halted when an earlier child now decides (ReactiveSequence, ReactiveFallback);
-* otherwise the next tick resumes the RUNNING child (Sequence, Fallback), and with ``keep_index`` a
-  deciding child is where the next tick starts, so finished children are not redone (SequenceWithMemory).
+* memory (``Sequence``, ``Fallback``): the next tick resumes the RUNNING child; a deciding child resets
+  every child, and with ``keep_index`` (``SequenceWithMemory``) it is where the next tick starts;
+* ``reactive`` (``ReactiveSequence``, ``ReactiveFallback``): every tick starts at the first child, and a
+  RUNNING child halts every other one;
+* ``interruptible`` (``AsyncSequence``, ``AsyncFallback``, and ``SequenceWithMemory``, which BehaviorTree.CPP
+  makes interruptible whenever the tree has a wake-up signal, that is always): after a child that passes
+  on its first tick the node returns RUNNING and asks the tree to tick again at once, so a parent (a
+  Parallel, a reactive node) gets its turn between two children.
+
+All children skipped: the node returns SKIPPED (and, as in BehaviorTree.CPP, keeps its stored RUNNING).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
-from ..errors import TickError
-from ..node import Control
-from ..status import FAILURE, NAMES, RUNNING, SUCCESS
+from ..node import Control, bad_status
+from ..status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS
 
 
-def bad_status(parent, index: int, value) -> TickError:
-    """The error for a child that returned something other than RUNNING, SUCCESS or FAILURE."""
-    child = parent.children[index]
-    shown = NAMES[value] if type(value) is int and 0 <= value < len(NAMES) else repr(value)
-    return TickError(
-        f"{child.name!r} ({child.type_id}) returned {shown}; a node must return RUNNING, SUCCESS or FAILURE"
-    )
+def chain_ticks(passing: int, deciding: int) -> tuple[Callable, Callable, Callable]:
+    """The memory, reactive and interruptible ticks of a chain whose children move on with ``passing``.
 
-
-def chain_ticks(passing: int, deciding: int) -> tuple[Callable, Callable]:
-    """The memory and the reactive tick of a chain whose children move on with ``passing``."""
+    The node's status is stored where it returns (RUNNING for SKIPPED too: BehaviorTree.CPP sets RUNNING
+    when the tick starts and does not store SKIPPED); nothing reads it during the tick.
+    """
 
     def tick(self) -> int:
         """Resume where the last tick stopped (a RUNNING child, or the deciding one with ``keep_index``)."""
+        if self.status == IDLE:
+            self._skipped = 0
         start = self._idx
-        for k, t in enumerate(self._ticks if start == 0 else self._ticks[start:], start):  # noqa: B007
+        for k, t in enumerate(self._ticks if start == 0 else self._ticks[start:], start):
             s = t()
             if s != passing:
+                if s == SKIPPED:
+                    self._skip(k)
+                    continue
                 break
         else:
             self._first = start
             self._last = self._n - 1
+            if self._stateful:
+                self.reset_children()
             self._idx = 0
-            self._run = -1
+            if self._skipped:
+                return self._all_skipped(passing)
+            self.status = passing
             return passing
         self._first = start
         self._last = k
         if s == RUNNING and s is not True:
-            self._idx = self._run = k
+            self._idx = k
+            self.status = RUNNING
             return RUNNING
         if s == deciding:
-            self._idx = k if self._keep else 0
-            self._run = -1
-            return s
-        raise bad_status(self, k, s)
+            return self._decide(k, s)
+        raise bad_status(self.children[k], s)
 
     def tick_reactive(self) -> int:
-        """Start at the first child; halt a child left RUNNING that an earlier child now overrides."""
-        for k, t in enumerate(self._ticks):  # noqa: B007 (k names the child that stopped the loop)
+        """Start at the first child; a RUNNING child halts every other child."""
+        skipped = 0
+        for k, t in enumerate(self._ticks):
             s = t()
             if s != passing:
+                if s == SKIPPED:
+                    skipped += 1
+                    self._skip(k)
+                    self.halt_child(k)  # so that it can be skipped again
+                    continue
                 break
         else:
             self._last = self._n - 1
-            self._run = -1
+            for c in self._stateful:
+                if c.status == RUNNING:
+                    c.halt_node()
+                c.status = IDLE
+            if skipped == self._n:
+                self.status = RUNNING
+                return SKIPPED
+            self.status = passing
             return passing
         self._last = k
-        prev = self._run
         if s == RUNNING and s is not True:
-            if prev > k:
-                self.children[prev].halt()
-            self._run = k
+            running = self.children[k]
+            for c in self._stateful:
+                if c is not running:
+                    if c.status == RUNNING:
+                        c.halt_node()
+                    c.status = IDLE
+            self.status = RUNNING
             return RUNNING
         if s == deciding:
-            if prev > k:
-                self.children[prev].halt()
-            self._run = -1
+            for c in self._stateful:
+                if c.status == RUNNING:
+                    c.halt_node()
+                c.status = IDLE
+            self.status = s
             return s
-        raise bad_status(self, k, s)
+        raise bad_status(self.children[k], s)
 
-    return tick, tick_reactive
+    def tick_interruptible(self) -> int:
+        """Like ``tick``, but return RUNNING (and wake the tree) after a child that passed at its first tick."""
+        if self.status == IDLE:
+            self._skipped = 0
+        self.status = RUNNING
+        self._tail = -1
+        kids, ticks, n = self.children, self._ticks, self._n
+        k = self._first = self._idx
+        while k < n:
+            prev = kids[k].status
+            s = ticks[k]()
+            if s == passing:
+                k += 1
+                if prev == IDLE and k < n:
+                    self._idx = k
+                    self._last = k - 1
+                    self._tail = passing
+                    self.wake_up()
+                    return RUNNING
+            elif s == SKIPPED:
+                self._skip(k)
+                k += 1
+            elif s == RUNNING and s is not True:
+                self._idx = self._last = k
+                return RUNNING
+            elif s == deciding:
+                self._last = k
+                return self._decide(k, s)
+            else:
+                raise bad_status(kids[k], s)
+        self._last = n - 1
+        self.reset_children()
+        self._idx = 0
+        if self._skipped:
+            return self._all_skipped(passing)
+        self.status = passing
+        return passing
+
+    return tick, tick_reactive, tick_interruptible
 
 
 class Chain(Control):
     """Ticks children left to right until one is not ``passing``; records the range it ticked.
 
-    It records the range of children it ticked (``_first``..``_last``): all but the last returned
-    ``passing`` and the last returned what the composite itself returned, which is all a snapshot needs.
+    It records the range of children it ticked (``_first``..``_last``) and the ones that were skipped: the
+    others before the last returned ``passing`` and the last returned what the composite returned (or
+    ``_tail``), which is all a snapshot needs.
     """
 
     #: The child status that moves on to the next child; the other finished status decides.
     passing = SUCCESS
     deciding = FAILURE
     reactive = False
+    interruptible = False
     keep_index = False
-    _tick_memory, _tick_reactive = chain_ticks(SUCCESS, FAILURE)
+    _tick_memory, _tick_reactive, _tick_interruptible = chain_ticks(SUCCESS, FAILURE)
 
     def __init_subclass__(cls, **kwargs) -> None:
         super().__init_subclass__(**kwargs)
-        cls._tick_memory, cls._tick_reactive = chain_ticks(cls.passing, cls.deciding)
+        cls._tick_memory, cls._tick_reactive, cls._tick_interruptible = chain_ticks(cls.passing, cls.deciding)
+        cls.reads_child_status = cls.interruptible
 
     def __init__(self, name: str | None = None) -> None:
         super().__init__(name)
         self._keep = self.keep_index
         self._idx = 0  # where the next tick starts (always 0 when reactive)
-        self._run = -1  # the child left RUNNING, if any
+        self._skipped = 0  # children skipped since the node started (BehaviorTree.CPP's skipped_count_)
+        self._skips: list[int] = []  # children skipped in pass ``_skips_at`` of the tree, for the snapshot
+        self._skips_at = -1
+        self._tail = -1
 
-    def fast_tick(self):
-        return self._tick_reactive if self.reactive else self._tick_memory
+    def tick_callable(self):
+        if self.reactive:
+            return self._tick_reactive
+        return self._tick_interruptible if self.interruptible else self._tick_memory
 
     def tick(self) -> int:
-        return self._tick_reactive() if self.reactive else self._tick_memory()
+        return self.tick_callable()()
+
+    def _skip(self, k: int) -> None:
+        """Count a skipped child, and remember it (with the tree's pass number) for the snapshot."""
+        self._skipped += 1
+        stamp = self.tree.passes if self.tree is not None else 0
+        if self._skips_at != stamp:
+            self._skips_at = stamp
+            self._skips = []
+        self._skips.append(k)
+
+    def _all_skipped(self, passing: int) -> int:
+        """The end of a tick in which some children were skipped: SKIPPED when all of them were."""
+        all_skipped = self._skipped == self._n
+        self._skipped = 0
+        self.status = RUNNING if all_skipped else passing
+        return SKIPPED if all_skipped else passing
+
+    def _decide(self, k: int, s: int) -> int:
+        if self._keep:
+            for i in range(k, self._n):
+                self.halt_child(i)
+        else:
+            self.reset_children()
+            self._idx = 0
+        self.status = s
+        return s
 
     def halt(self) -> None:
-        if self._run >= 0:
-            self.children[self._run].halt()
-            self._run = -1
         if not self._keep:
             self._idx = 0
+        self._skipped = 0
+        super().halt()
 
     def collect(self, status: int, out: dict[int, int]) -> None:
         out[self.id] = status
         kids = self.children
-        passing = self.passing
-        first, last = self._first, self._last
-        for k in range(first, last):
-            kids[k].collect(passing, out)
-        if last >= first:
-            kids[last].collect(status, out)
+        skips = self._skips if self.tree is not None and self._skips_at == self.tree.passes else ()
+        first, last = self._first if not self.reactive else 0, self._last
+        for k in range(first, last + 1):
+            if skips and k in skips:
+                kids[k].collect(SKIPPED, out)
+            elif k < last:
+                kids[k].collect(self.passing, out)
+            else:
+                kids[k].collect(self._tail if self._tail >= 0 else status, out)
+
+
+class Recording(Control):
+    """A composite that records each child it ticks this tick (``tick_child``), for the snapshot."""
+
+    def __init__(self, name: str | None = None) -> None:
+        super().__init__(name)
+        self._seen: dict[int, int] = {}
+
+    def tick_child(self, index: int) -> int:
+        s = self._ticks[index]()
+        self._seen[index] = s
+        return s
+
+    def collect(self, status: int, out: dict[int, int]) -> None:
+        out[self.id] = status
+        for i, s in self._seen.items():
+            self.children[i].collect(s, out)

@@ -1,8 +1,9 @@
 """Fallback family, the seed's Selector (Algorithm 1: succeed or run as soon as a child does, fail when all fail).
 
 ``Fallback`` resumes a RUNNING child (BehaviorTree.CPP); ``ReactiveFallback`` starts from the first child
-on every tick, the seed's Selector ticked from the root each time, halting a child left RUNNING when an
-earlier child now decides. The tick loop is ``Chain``'s, shared with the Sequence family.
+on every tick, the seed's Selector ticked from the root each time, and a RUNNING child halts the others;
+``AsyncFallback`` returns RUNNING (waking the tree) between two children. The tick loops are ``Chain``'s,
+shared with the Sequence family.
 """
 
 from __future__ import annotations
@@ -19,3 +20,8 @@ class Fallback(Chain):
 class ReactiveFallback(Fallback):
     type_id = "ReactiveFallback"
     reactive = True
+
+
+class AsyncFallback(Fallback):
+    type_id = "AsyncFallback"
+    interruptible = True

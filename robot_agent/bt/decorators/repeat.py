@@ -1,70 +1,70 @@
-"""Repeat and RetryUntilSuccessful, as in BehaviorTree.CPP.
+"""Repeat and RetryUntilSuccessful, as in BehaviorTree.CPP 4: interruptible between cycles.
 
-A finite count loops inside one tick while the child finishes at once (BehaviorTree.CPP does the same).
-With -1 (forever) the node returns RUNNING after each finished cycle instead, so one tick always ends:
-BehaviorTree.CPP would spin forever on a synchronous child there.
+After a cycle whose child finished at its first tick, the node returns RUNNING and asks the tree to tick
+again at once (``wake_up``), so one ``Tree.tick`` still runs every cycle of a synchronous child, but a
+Parallel or a reactive parent gets its turn between two cycles. A child that was RUNNING before and now
+finishes is counted and the loop goes on in the same tick. -1 repeats forever (each cycle a wake-up, so
+the tree's bound on wake-ups ends a tick). The count is read on every tick (a ``{key}`` may change it).
 """
 
 from __future__ import annotations
 
 from ..node import Decorator
 from ..ports import input_port
-from ..status import FAILURE, RUNNING, SUCCESS
+from ..status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS
 from .basic import bad_child_status
 
 
 class _Loop(Decorator):
     count_port = ""
+    reads_child_status = True
+    #: The child status that counts one cycle; reaching the limit returns it, and ``ends`` stops the loop.
+    counts: int
+    ends: int
 
     def __init__(self, name: str | None = None, count: int = 1) -> None:
         super().__init__(name)
         self._limit = count
         self._done = 0
 
-    def compile(self, tree) -> None:
-        super().compile(tree)
-        # a {key} is read when a new loop starts; a literal once, now
-        self._dynamic = self.count_port in self._refs
-        if not self._dynamic:
-            self._limit = self.get_input(self.count_port, self._limit)
-
-    def _start(self) -> None:
-        if self._dynamic and self._done == 0:
-            self._limit = self.get_input(self.count_port)
-
     def halt(self) -> None:
         self._done = 0
-        self.child.halt()
-
-    #: The child status that counts one cycle; reaching the limit returns it, and ``ends`` stops the loop.
-    counts: int
-    ends: int
+        super().halt()
 
     def tick(self) -> int:
-        if self._dynamic:
-            self._start()
-        limit, counts, ends = self._limit, self.counts, self.ends
-        if limit != -1 and self._done >= limit:
-            self._child_status = -1
-            self._done = 0
-            return counts
-        while True:
+        limit = self.get_input(self.count_port, self._limit)
+        counts = self.counts
+        self._child_status = -1
+        looping = self._done < limit or limit == -1
+        self.status = RUNNING
+        while looping:
+            prev = self.child.status
             s = self._child_tick()
             self._child_status = s
             if s == counts:
                 self._done += 1
-                if limit == -1:
+                if counts == FAILURE:  # RetryUntilSuccessful reads its count again after a failure
+                    limit = self.get_input(self.count_port, limit)
+                looping = self._done < limit or limit == -1
+                self.reset_child()
+                if prev == IDLE and looping:
+                    self.wake_up()
                     return RUNNING
-                if self._done >= limit:
-                    self._done = 0
-                    return counts
-            elif s == ends:
+            elif s == self.ends:
                 self._done = 0
-                return ends
+                self.reset_child()
+                self.status = s
+                return s
             elif s == RUNNING and s is not True:
                 return RUNNING
+            elif s == SKIPPED:
+                self.reset_child()
+                return SKIPPED
             else:
                 raise bad_child_status(self, s)
+        self._done = 0
+        self.status = counts
+        return counts
 
 
 class Repeat(_Loop):

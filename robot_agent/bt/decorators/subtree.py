@@ -1,12 +1,13 @@
 """SubTree: an instance of another ``<BehaviorTree>`` with its own blackboard scope.
 
-It costs nothing per tick: its parent calls the subtree's root directly, and the snapshot gives the
-SubTree node the status of its root.
+Its tick is BehaviorTree.CPP's ``SubTreeNode::tick``: tick the subtree's root, reset it when it finishes.
+The snapshot gives the SubTree node the status of its root.
 """
 
 from __future__ import annotations
 
 from ..node import SUBTREE, Decorator
+from ..status import COMPLETED, IDLE, RUNNING, SKIPPED
 
 
 class SubTree(Decorator):
@@ -19,12 +20,13 @@ class SubTree(Decorator):
         self.autoremap = False
         self.remapping: dict[str, str] = {}
 
-    def fast_tick(self):
-        return self.children[0].fast_tick()
-
     def tick(self) -> int:
-        return self.children[0].tick()
-
-    def collect(self, status: int, out: dict[int, int]) -> None:
-        out[self.id] = status
-        self.child.collect(status, out)
+        if self.status == IDLE:
+            self.status = RUNNING
+        s = self._child_tick()
+        self._child_status = s
+        if s in COMPLETED:
+            self.reset_child()
+        if s != SKIPPED:
+            self.status = s
+        return s

@@ -7,9 +7,11 @@ the registry plus what the file declares in ``<TreeNodesModel>``.
 from __future__ import annotations
 
 from ..errors import Problem
-from ..node import ACTION, CONDITION, CONTROL, DECORATOR, SUBTREE
+from ..node import ACTION, CONDITION, DECORATOR, SUBTREE
 from ..ports import OUTPUT, blackboard_key
 from ..registry import NodeModel, Registry
+from ..scripting import validate_script
+from ..scripting.conditions import ATTRIBUTES
 from .document import Document, NodeSpec
 
 
@@ -56,6 +58,7 @@ def _check_node(spec: NodeSpec, doc: Document, reg: Registry, twins: dict[str, N
         out.append(Problem(spec.file, spec.line, message))
 
     if spec.subtree:
+        out.extend(_check_scripts(spec, None))
         if spec.id not in doc.trees:
             bad(f"missing subtree {spec.id!r}: no <BehaviorTree ID={spec.id!r}>")
         if spec.children:
@@ -73,14 +76,19 @@ def _check_node(spec: NodeSpec, doc: Document, reg: Registry, twins: dict[str, N
         return out
     if spec.explicit and spec.explicit != model.kind:
         bad(f"{spec.id!r} is a {model.kind}, not a {spec.explicit}")
-    low, _ = model.arity
+    low, high = model.arity
     n = len(spec.children)
-    if model.kind == DECORATOR and n != 1:
-        bad(f"decorator {spec.id!r} must have exactly one child, it has {n}")
-    elif model.kind == CONTROL and n < low:
-        bad(f"control node {spec.id!r} needs at least one child")
-    elif model.kind in (ACTION, CONDITION) and n:
+    if model.kind in (ACTION, CONDITION) and n:
         bad(f"{spec.id!r} is a {model.kind} (a leaf): it cannot have children")
+    elif model.kind == DECORATOR and n != 1:
+        bad(f"decorator {spec.id!r} must have exactly one child, it has {n}")
+    elif low == high and n != low:
+        bad(f"{spec.id!r} must have exactly {low} children, it has {n}")
+    elif n < low:
+        bad(f"control node {spec.id!r} needs at least {'one child' if low == 1 else f'{low} children'}, it has {n}")
+    elif high is not None and n > high:
+        bad(f"{spec.id!r} takes at most {high} children, it has {n}")
+    out.extend(_check_scripts(spec, model))
     for name, text in spec.ports.items():
         port = model.port_map.get(name)
         if port is None:
@@ -102,6 +110,24 @@ def _check_node(spec: NodeSpec, doc: Document, reg: Registry, twins: dict[str, N
             bad(f"twin group {spec.twin!r} mixes {first.id!r} ({first.file}:{first.line}) and {spec.id!r}")
         elif first is not spec and first.ports != spec.ports:
             bad(f"twins of group {spec.twin!r} must have the same ports")
+    return out
+
+
+#: Ports whose literal is a script, parsed when the tree is built.
+SCRIPT_PORTS = {"Script": "code", "ScriptCondition": "code", "Precondition": "if"}
+
+
+def _check_scripts(spec: NodeSpec, model: NodeModel | None) -> list[Problem]:
+    """Scripts that do not parse: the condition attributes, and the code of Script nodes."""
+    texts = [(name, spec.other[name]) for name in ATTRIBUTES if name in spec.other]
+    port = SCRIPT_PORTS.get(spec.id) if model is not None and model.builtin else None
+    if port is not None and port in spec.ports and blackboard_key(spec.ports[port], port) is None:
+        texts.append((port, spec.ports[port]))
+    out = []
+    for name, text in texts:
+        reason = validate_script(text)
+        if reason is not None:
+            out.append(Problem(spec.file, spec.line, f"{spec.id!r}: {name}: bad script {text!r}: {reason}"))
     return out
 
 

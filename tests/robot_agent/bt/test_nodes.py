@@ -10,6 +10,7 @@ from robot_agent.bt import (
     FAILURE,
     IDLE,
     RUNNING,
+    SKIPPED,
     SUCCESS,
     Fallback,
     Flipper,
@@ -219,9 +220,12 @@ def test_repeat_and_retry():
     assert Tree(Repeat(count=3).add(p)).tick() == S and p.ticks == 3
     p = Probe("c", F)
     assert Tree(Repeat(count=3).add(p)).tick() == F and p.ticks == 1
+    # -1 with a synchronous child: RUNNING after each cycle, with a wake-up; BehaviorTree.CPP's tickOnce
+    # would spin for ever, ours stops after max_wakeups re-ticks
     p = Probe("c", S)
-    tree = Tree(Repeat(count=-1).add(p))
-    assert [tree.tick() for _ in range(3)] == [R, R, R] and p.ticks == 3
+    tree = Tree(Repeat(count=-1).add(p), max_wakeups=10)
+    assert [tree.tick_exactly_once() for _ in range(3)] == [R, R, R] and p.ticks == 3
+    assert tree.tick() == R and p.ticks == 3 + 11 and tree.wakeup_limit_hits == 1
     results = iter([F, F, S])
     tree = Tree(RetryUntilSuccessful(count=5).add(FunctionAction(lambda: next(results))))
     assert tree.tick() == S
@@ -232,4 +236,4 @@ def test_repeat_and_retry():
 def test_status_numbers_match_the_protocol():
     from protocol.messages.bt import NodeStatus
 
-    assert tuple(int(s) for s in NodeStatus) == (IDLE, RUNNING, SUCCESS, FAILURE)
+    assert tuple(int(s) for s in NodeStatus) == (IDLE, RUNNING, SUCCESS, FAILURE, SKIPPED)
