@@ -6,7 +6,8 @@
 #
 # writes DIR/ca.pem (+ ca-key.pem, unless DIR already has both: then they sign the rest), DIR/router.pem (+ router-key.pem, CN $ROUTER_CN or router-a,
 # valid for localhost, 127.0.0.1 and $ROUTER_HOST if set) and DIR/<CN>.pem (+ <CN>-key.pem) for
-# every other CN given, e.g. r1 operator visitor. Private keys are mode 600; never commit them.
+# every other CN given, e.g. r1 operator visitor: one per fleet member, CN = its id (the world's is
+# "world"); `btfleet deploy members FLEET.toml` prints them. Private keys are mode 600; never commit them.
 set -euo pipefail
 dir=${1:?usage: make-test-certs.sh DIR [CN ...]}
 shift

@@ -59,23 +59,13 @@ def acl(
     from fleet.launch import acl as gen
 
     found = _members(fleet_files)
-    routers, operators = routers or ["router-a", "router-b"], operators or ["operator"]
-    observers = observers or ["observer"]
     try:
-        control = gen.access_control(found, routers=routers, operators=operators, observers=observers)
+        written = gen.write_all(
+            found, output, clients, ", ".join(str(f) for f in fleet_files), certs, listen or ["tls/127.0.0.1:7448"],
+            routers or gen.ROUTERS, operators or gen.OPERATORS, observers or gen.OBSERVERS,
+        )  # fmt: skip
     except gen.AclError as exc:
         raise _fail(str(exc)) from None
-    for endpoint in listen or []:
-        if "/" not in endpoint:
-            raise _fail(f"--listen {endpoint!r} needs a protocol, e.g. tls/0.0.0.0:7448")
-    sources = ", ".join(str(f) for f in fleet_files)
-    try:
-        gen.write_json5(output, gen.router_config(control, certs, listen or ["tls/127.0.0.1:7448"]), sources)
-        written = [output]
-        for cn in [*dict.fromkeys(m.cn for m in found), *operators, *observers] if clients else []:
-            path = clients / f"{cn}.json5"
-            gen.write_json5(path, gen.client_config(cn, certs), sources)
-            written.append(path)
     except OSError as exc:
         raise _fail(f"cannot write {exc.filename}: {exc.strerror}") from None
     names = ", ".join(dict.fromkeys(m.cn for m in found))

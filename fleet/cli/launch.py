@@ -77,12 +77,30 @@ def _table(state: dict[str, Any]) -> str:
     return head + "\n" + "\n".join(lines)
 
 
+def _write_acl(plan, directory: Path, fleet_file: Path) -> None:
+    """``up --acl``: the router's access control for the plan's members, and each member's TLS client file."""
+    from fleet.launch.acl import AclError, members, write_all
+
+    try:
+        write_all(members([plan]), directory / "zenoh-router.json5", directory, str(fleet_file))
+    except AclError as exc:
+        raise _fail(f"--acl: {exc}", 2) from None
+    except OSError as exc:
+        raise _fail(f"--acl: cannot write {exc.filename}: {exc.strerror}", 2) from None
+
+
 def up(
     fleet_file: Annotated[Path, typer.Argument(help="Fleet file (TOML): see deploy/single-host.toml.")],
     run_dir: Annotated[Path | None, typer.Option("--run-dir", help="Run directory (default from the file).")] = None,
     foreground: Annotated[bool, typer.Option("--foreground", help="Supervise here until Ctrl-C.")] = False,
     only: Annotated[
         list[str] | None, typer.Option("--only", help="Start only this process or table (and what it waits for).")
+    ] = None,
+    acl: Annotated[
+        Path | None,
+        typer.Option(
+            "--acl", help="First write DIR/zenoh-router.json5 (this file's access control) and DIR/<id>.json5."
+        ),
     ] = None,
 ) -> None:
     """Start a fleet file's processes under a supervisor, in dependency order."""
@@ -91,7 +109,10 @@ def up(
     from fleet.launch.fleetfile import only as only_some
 
     try:
-        plan = only_some(load(fleet_file, run_dir=run_dir), only or [])
+        full = load(fleet_file, run_dir=run_dir)
+        if acl is not None:  # from the whole file, so that --only never leaves a member out
+            _write_acl(full, acl, fleet_file)
+        plan = only_some(full, only or [])
     except FleetFileError as exc:
         raise _fail(str(exc), 2) from None
     if foreground:

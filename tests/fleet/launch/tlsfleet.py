@@ -7,6 +7,7 @@ router is ``btfleet router --config`` as a separate process.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import subprocess
@@ -20,10 +21,13 @@ from tests.conftest import REPO, btfleet_cmd, free_port, read_line_with
 CERTS_SCRIPT = REPO / "deploy" / "certs" / "make-test-certs.sh"
 
 
-def make_certs(directory: Path, names: list[str]) -> Path:
+def make_certs(directory: Path, names: list[str], router_cn: str = "router-a") -> Path:
+    """A CA (unless ``directory`` has one), a router certificate and one certificate per name (CN = name)."""
     if shutil.which("openssl") is None:
         pytest.skip("openssl is not installed")
-    subprocess.run(["bash", str(CERTS_SCRIPT), str(directory), *names], check=True, timeout=120, capture_output=True)
+    env = {**os.environ, "ROUTER_CN": router_cn}
+    cmd = ["bash", str(CERTS_SCRIPT), str(directory), *names]
+    subprocess.run(cmd, check=True, timeout=120, capture_output=True, env=env)
     return directory
 
 
@@ -69,6 +73,10 @@ class Router:
         self.log.close()
 
 
-def tls_node(clients: Path, cn: str, endpoint: str, fleet: str, role: str, id_: str) -> Node:
-    """A Node that joins over mutual TLS with the certificate of ``cn`` (its generated client configuration)."""
-    return Node(TransportSettings(connect=[endpoint], config_file=str(clients / f"{cn}.json5")), fleet, role, id_)
+def tls_node(clients: Path, cn: str, endpoint: str, fleet: str, role: str, id_: str, cwd: Path | None = None) -> Node:
+    """A Node that joins over mutual TLS with the certificate of ``cn`` (its generated client configuration).
+
+    Relative certificate paths in that configuration count from ``cwd`` (Zenoh reads them on opening)."""
+    settings = TransportSettings(connect=[endpoint], config_file=str(clients / f"{cn}.json5"))
+    with contextlib.chdir(cwd or Path.cwd()):
+        return Node(settings, fleet, role, id_)
