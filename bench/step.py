@@ -1,6 +1,6 @@
 """Per-step cost of a lockstep fleet: CPU seconds per simulated second for each role, and the steady speed.
 
-Each size runs twice with the same seed (``btfleet run --sim-time-limit`` short, then long); the difference
+Each size runs twice with the same random seed (``btfleet run --sim-time-limit`` short, then long); the difference
 of the two runs' CPU seconds per process, over the difference of their simulated seconds, is the cost of a
 simulated second once everything has started and the first auctions are over (start-up, the map and the
 planner's warm-up cancel out). The steady speed is the difference of simulated over the difference of wall

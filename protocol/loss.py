@@ -1,13 +1,13 @@
 """Test-only message loss: a ``Node.send_filter`` that drops a seeded share of what a node sends.
 
-The seed's stations and robots talked over UDP-like delivery. To prove the
+The dissertation's stations and robots talked over UDP-like delivery. To prove the
 auction copes, tests and benchmarks switch this on for any btfleet process
 with environment variables (never in production):
 
 - ``BTFLEET_TEST_LOSS``: the share to drop, 0..1 (unset or 0: off);
 - ``BTFLEET_TEST_LOSS_TOPICS``: comma-separated topic names (default the auction keys
   ``announce,bid,award,ack``);
-- ``BTFLEET_TEST_LOSS_SEED``: the run seed; each node draws from ``Random(f"{seed}/{role}/{id}")``.
+- ``BTFLEET_TEST_LOSS_SEED``: the run's random seed; each node draws from ``Random(f"{seed}/{role}/{id}")``.
 
 ``MessageFaults`` generalises the loss to drop, delay and reorder (``BTFLEET_TEST_FAULTS``, e.g.
 ``drop=0.2,delay=0.1,reorder=0.05``); the chaos harness (``btfleet chaos``) sets it for every process.

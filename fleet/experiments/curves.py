@@ -1,4 +1,5 @@
-"""Training curves: the seed's Figure 29 (synthetic data) and Figure 30 (simulation data), averaged over repeats."""
+"""Training curves: the dissertation's Figure 29 (synthetic data) and Figure 30 (simulation data), averaged
+over repeats."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The experiment's PNG figures (matplotlib, Agg), numbered as in the seed's chapter 4."""
+"""The experiment's PNG figures (matplotlib, Agg), numbered as in the dissertation's chapter 4."""
 
 from __future__ import annotations
 

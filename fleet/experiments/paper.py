@@ -1,7 +1,7 @@
-"""`btfleet experiment paper`: the seed's chapter 4 on btfleet's simulator, plus allocation quality vs an optimum.
+"""`btfleet experiment paper`: the dissertation's chapter 4 on btfleet's simulator, and allocation quality vs optimum.
 
 Steps: synthetic training curves (Fig 29); pass 1 of the NR x NT grid with the synthetic-only CID (default
-arch, collecting rows) and with the seed's paper arch (c); retraining copies of each robot's CID on its pass-1
+arch, collecting rows) and with the dissertation's paper arch (c); retraining copies of each robot's CID on its pass-1
 rows (Fig 30); pass 2 from the learned CIDs (`--cid-from`, (d)); tables, figures 31-40, allocation quality
 against (a) the centralized optimum and (b) greedy; report.md.
 """

@@ -1,4 +1,4 @@
-"""report.md: the measured figures side by side with what the seed's chapter 4 reports."""
+"""report.md: the measured figures side by side with what the dissertation's chapter 4 reports."""
 
 from __future__ import annotations
 

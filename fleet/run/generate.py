@@ -1,10 +1,10 @@
-"""Draw what a scenario leaves out: stations, robot start poses and task endpoints, from the run seed.
+"""Draw what a scenario leaves out: stations, robot start poses and task endpoints, from the run's random seed.
 
 Everything is drawn on free cells the robots can reach, from the world's own map (the MAP queryable's
 ``OccupancyGrid``), so a ROS map with no stations still runs. Reachability is a flood fill over a
 coarse working grid (about 0.2 m cells) where a cell is free only if every map cell under it is free
 after the obstacles are grown by the robot's radius; generated points also keep ``clearance_m`` from
-anything occupied. The same seed and map give the same layout.
+anything occupied. The same random seed and map give the same layout.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 and the table.
 
 ``events.jsonl`` holds one JSON object per line, ``{"t": simulated seconds, "kind": ..., fields}``,
-sorted by time and then by content, so two lockstep runs with the same seed give the same file.
+sorted by time and then by content, so two lockstep runs with the same random seed give the same file.
 Fields measured on the wall clock (``wall_s``, ``sim_over_wall``, peak RSS, start-up times) are kept
 in the summary's ``wall`` entries and in ``sim_over_wall``; everything else is simulated.
 """

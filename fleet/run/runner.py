@@ -4,7 +4,7 @@ The order matters for repeatable runs:
 
 1. a router on a free loopback port (so runs can go side by side), then the world;
 2. the world's map (MAP queryable) -> the layout: stations, robot starts and task endpoints drawn
-   from the seed where the scenario gives none (``generate``); stations the map lacks are written
+   from the random seed where the scenario gives none (``generate``); stations the map lacks are written
    into a scenario file over the map (``world.toml``) and the world is started again on it;
 3. the stations, then every task submitted through its station's SUBMIT queryable with its release
    time (the station holds it until then), all before the first simulated step;

@@ -1,8 +1,8 @@
 """Scenario files for ``btfleet run``: the map, stations, robots, tasks, seed and clock of one experiment.
 
-The seed's experiment (chapter 4) is the model: NR robots with NT tasks each (TNT = NR x NT) in a
+The dissertation's experiment (chapter 4) is the model: NR robots with NT tasks each (TNT = NR x NT) in a
 50 m x 50 m area. A bare scenario is meaningful: map ``paper``, 3 robots, 2 stations, 2 tasks per
-robot, lockstep. What a file leaves out is drawn from the seed (``generate``) on free cells the
+robot, lockstep. What a file leaves out is drawn from the random seed (``generate``) on free cells the
 robots can reach. Every error names the file and the field, and is raised before any process starts.
 
 ```toml

@@ -1,4 +1,4 @@
-"""Auctions (seed 3.3.4): announcement, bid, award, acknowledgement and task transfer.
+"""Auctions (dissertation 3.3.4): announcement, bid, award, acknowledgement and task transfer.
 
 A transfer is a new round of the same task, so an award for an older round is
 recognisably stale. "Cannot bid" is an explicit bid kind, not silence, so an

@@ -1,4 +1,4 @@
-"""Tasks (seed 3.3.1): a header that auctions read and a body of ordered sub-tasks.
+"""Tasks (dissertation 3.3.1): a header that auctions read and a body of ordered sub-tasks.
 
 A transferred task keeps its done sub-tasks, so the next robot continues
 instead of starting again; its start moves to where the handover happens.

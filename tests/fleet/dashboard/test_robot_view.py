@@ -1,4 +1,4 @@
-"""The robot view in a real browser: a robot's live tree with the running branch in the seed's green."""
+"""The robot view in a real browser: a robot's live tree with the running branch in the dissertation's green."""
 
 from __future__ import annotations
 
