@@ -100,6 +100,12 @@ def odometry(ns: int, frame: str, child: str, x: float, y: float, yaw: float, v:
     )
 
 
+def pose_with_covariance_stamped(ns: int, frame: str, x: float, y: float, yaw: float):
+    T = _T
+    pose = T["geometry_msgs/msg/PoseWithCovariance"](pose=_pose(x, y, yaw), covariance=_COV)
+    return T[POSE_COV_STAMPED](header=header(ns, frame), pose=pose)
+
+
 def laser_scan(ns: int, frame: str, angle_min: float, increment: float, range_max: float, ranges, period: float):
     r = np.asarray(ranges, dtype=np.float32)
     return _T[LASER_SCAN](
