@@ -68,9 +68,7 @@ def station(
     log_json: options.LogJson = False,
 ) -> None:
     """Run a station: task intake, auctions, charging docks and help calls, on a durable database."""
-    from protocol.keys import check_name
     from protocol.logs import setup_logging
-    from protocol.messages import Pose
     from protocol.transport import TransportError, check_certificate
     from station.intake import IntakeError, parse_bounds
     from station.scenario import ScenarioError, load_tasks
@@ -78,14 +76,7 @@ def station(
     from station.store import StoreError
 
     setup_logging(f"station {id_}", log_level, log_json)
-    try:
-        check_name("station id", id_)
-    except ValueError as exc:
-        _fail(str(exc))
-    try:
-        where = Pose.parse(pose, "--pose")
-    except ValueError as exc:
-        _fail(str(exc), 2)
+    where = _identity(id_, pose)
     auction = AuctionConfig(
         bid_window_s=bid_window,
         award_retry_s=award_retry,
@@ -112,6 +103,21 @@ def station(
     except (IntakeError, ScenarioError, StoreError, TransportError) as exc:
         _fail(str(exc))
     server.run()
+
+
+def _identity(id_: str, pose: str):
+    """The station's checked id and its pose, or a one-line error."""
+    from protocol.keys import check_name
+    from protocol.messages import Pose
+
+    try:
+        check_name("station id", id_)
+    except ValueError as exc:
+        _fail(str(exc))
+    try:
+        return Pose.parse(pose, "--pose")
+    except ValueError as exc:
+        _fail(str(exc), 2)
 
 
 def _timing_problem(auction: AuctionConfig) -> str | None:

@@ -56,7 +56,6 @@ def world(
     """Run the world: serve the map and registrations, take velocity commands, publish states and the clock."""
     import dataclasses
     import importlib.util
-    import math
 
     from protocol.keys import WORLD_ID
     from protocol.logs import setup_logging
@@ -67,18 +66,7 @@ def world(
     from world_server.world import World
 
     setup_logging("world", log_level, log_json)
-    if lockstep and speed is not None:
-        raise typer.BadParameter("choose --speed (free-running) or --lockstep, not both", param_hint="--speed")
-    if speed is not None and not (math.isfinite(speed) and 0 < speed <= 1e6):
-        raise typer.BadParameter(f"{speed} is not in (0, 1e6]", param_hint="--speed")
-    if dt is not None and not (math.isfinite(dt) and 0 < dt <= 10):
-        raise typer.BadParameter(f"{dt} is not in (0, 10] seconds", param_hint="--dt")
-    if lockstep_timeout is not None and not (math.isfinite(lockstep_timeout) and 0 < lockstep_timeout <= 86400):
-        raise typer.BadParameter(f"{lockstep_timeout} is not in (0, 86400] seconds", param_hint="--lockstep-timeout")
-    if obstacles is not None and not 0 <= obstacles <= 10000:
-        raise typer.BadParameter(f"{obstacles} is not in 0..10000", param_hint="--obstacles")
-    if not 0 <= ros_domain <= 232:
-        raise typer.BadParameter(f"{ros_domain} is not in 0..232", param_hint="--ros-domain")
+    _check(lockstep, speed, dt, lockstep_timeout, obstacles, ros_domain)
     if ros2 and importlib.util.find_spec("rosbags") is None:
         typer.echo("error: --ros2 needs the rosbags package: pip install 'btfleet[ros2]'", err=True)
         raise typer.Exit(2)
@@ -102,3 +90,21 @@ def world(
     except TransportError as exc:  # the router cannot be reached: one line, as every command says it
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(EXIT_UNREACHABLE) from None
+
+
+def _check(lockstep: bool, speed, dt, lockstep_timeout, obstacles, ros_domain: int) -> None:
+    """Refuse absurd clock, obstacle and ROS options before anything starts."""
+    import math
+
+    if lockstep and speed is not None:
+        raise typer.BadParameter("choose --speed (free-running) or --lockstep, not both", param_hint="--speed")
+    if speed is not None and not (math.isfinite(speed) and 0 < speed <= 1e6):
+        raise typer.BadParameter(f"{speed} is not in (0, 1e6]", param_hint="--speed")
+    if dt is not None and not (math.isfinite(dt) and 0 < dt <= 10):
+        raise typer.BadParameter(f"{dt} is not in (0, 10] seconds", param_hint="--dt")
+    if lockstep_timeout is not None and not (math.isfinite(lockstep_timeout) and 0 < lockstep_timeout <= 86400):
+        raise typer.BadParameter(f"{lockstep_timeout} is not in (0, 86400] seconds", param_hint="--lockstep-timeout")
+    if obstacles is not None and not 0 <= obstacles <= 10000:
+        raise typer.BadParameter(f"{obstacles} is not in 0..10000", param_hint="--obstacles")
+    if not 0 <= ros_domain <= 232:
+        raise typer.BadParameter(f"{ros_domain} is not in 0..232", param_hint="--ros-domain")

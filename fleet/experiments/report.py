@@ -13,7 +13,7 @@ def _f(v, nd=2) -> str:
 
 
 def write_report(path: Path, cfg, head, curves, retrained, preds, runs, alloc) -> None:
-    L = []
+    L: list[str] = []
     add = L.append
     add("# btfleet experiment paper: the seed's chapter 4, and allocation quality\n")
     add(
@@ -21,6 +21,16 @@ def write_report(path: Path, cfg, head, curves, retrained, preds, runs, alloc) -
         f"seed {cfg.seed}; map `paper` (50 m x 50 m), 2 stations, lockstep. Wall time {head['wall_s']:.0f} s. "
         f"Tasks completed: {head['tasks_completed']}/{head['tasks_total']} over all runs.\n"
     )
+    _training(add, curves, retrained)
+    _predictions(add, head, preds)
+    _totals(add, cfg, runs)
+    _allocation(add, head, alloc)
+    _differences(add, cfg, alloc, runs)
+    path.write_text("\n".join(L) + "\n")
+
+
+def _training(add, curves, retrained) -> None:
+    """Figures 29 and 30, and the retrained copies."""
     add("## Training curves (Figures 29, 30)\n")
     add("| curve | repeats | epochs to stop (per repeat) | reached 96 % | final mean test accuracy | seed |")
     add("| --- | --- | --- | --- | --- | --- |")
@@ -50,6 +60,10 @@ def write_report(path: Path, cfg, head, curves, retrained, preds, runs, alloc) -
             f"{b[1]:.3f} -> {a[1]:.3f} |"
         )
     add("")
+
+
+def _predictions(add, head, preds) -> None:
+    """Figures 31-36: predicted against actual time and battery."""
     add("## Predictions vs actual (Figures 31-36)\n")
     add(
         "| CID | mean abs time error (min) | mean abs battery error (%) | mean predicted/actual time | "
@@ -80,6 +94,10 @@ def write_report(path: Path, cfg, head, curves, retrained, preds, runs, alloc) -
         (36, "battery_abs_error"),
     ):
         add(f"![Fig {n}](figures/fig{n}_{name}.png)")
+
+
+def _totals(add, cfg, runs) -> None:
+    """Figures 37-40: makespan and distance over NR and NT."""
     add("\n## Totals over NR and NT (Figures 37-40)\n")
     add(
         "| NR | NT | synthetic makespan s | learned makespan s | paper makespan s | synthetic distance m | "
@@ -103,6 +121,10 @@ def write_report(path: Path, cfg, head, curves, retrained, preds, runs, alloc) -
     )
     for n, name in ((37, "time_synthetic"), (38, "distance_synthetic"), (39, "time_learned"), (40, "distance_learned")):
         add(f"![Fig {n}](figures/fig{n}_total_{name}.png)")
+
+
+def _allocation(add, head, alloc) -> None:
+    """Allocation quality against the optimum, per method and per cell."""
     add("\n## Allocation quality (not in the seed)\n")
     add(
         "Path model: static-map shortest paths from each robot's start through its tasks (open routes); times are "
@@ -136,6 +158,10 @@ def write_report(path: Path, cfg, head, curves, retrained, preds, runs, alloc) -
             f"{_f(100 * r['opt_distance_gap'], 1) + ' %' if not math.isnan(r['opt_distance_gap']) else '-'} |"
         )
     add("\n![allocation](figures/allocation_ratios.png)\n")
+
+
+def _differences(add, cfg, alloc, runs) -> None:
+    """Where (d) differs from (a), and the runs that did not finish."""
     add("### Where (d) differs from (a): the data\n")
     add(
         "Routes are task indices per robot (robot order r1, r2, ...). Overhead = odometer / path-model distance of "
@@ -143,6 +169,7 @@ def write_report(path: Path, cfg, head, curves, retrained, preds, runs, alloc) -
     )
     add("| NR | NT | (a) routes | (d) routes | (d) dist / (a) | transfers | help calls | overhead |")
     add("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    by = {(r["config"], r["robots"], r["tasks_per_robot"]): r for r in runs}
     cell = {(r["robots"], r["tasks_per_robot"], r["method"]): r for r in alloc}
     for nr in cfg.robots:
         for nt in cfg.tasks_per_robot:
@@ -166,4 +193,3 @@ def write_report(path: Path, cfg, head, curves, retrained, preds, runs, alloc) -
             + "\n"
         )
     add("Tables: `training_curves.csv`, `predictions.csv`, `runs.csv`, `allocation.csv`; raw runs under `runs/`.\n")
-    path.write_text("\n".join(L) + "\n")
