@@ -33,7 +33,7 @@ MEMBER_ROLES = ("world", "station", "robot")
 ROUTERS, OPERATORS, OBSERVERS = ("router-a", "router-b"), ("operator",), ("observer",)
 #: Zenoh's own names of what a rule can allow (Zenoh 1.x access control).
 _DECLARE_ALL = ("declare_subscriber", "declare_queryable", "liveliness_token", "declare_liveliness_subscriber")
-#: Read-only queryables (neither changes anything): what observers may ask.
+#: Read-only queryables (none changes anything): what observers may ask.
 READ_ONLY = (keys.MAP, keys.TASKS, keys.HELP_LIST, keys.BT_TREE)
 
 
@@ -84,7 +84,10 @@ def _serves(role: str) -> tuple[Topic, ...]:
     return tuple(t for t in keys.TOPICS if role in t.roles and t.reply is not None)
 
 
-def _grants(role: str, reads: Sequence[str], asks: Sequence[Topic], watches: Sequence[str], **extra) -> list[Grant]:
+def _grants(
+    role: str, reads: Sequence[str], asks: Sequence[Topic], watches: Sequence[str], declares: Sequence[str] = ()
+) -> list[Grant]:
+    """A role's grants; ``declares`` are the subscriptions it may declare when they differ from ``reads``."""
     served = _serves(role)
     # A query on role/*/topic reaches every queryable of that topic, and Node.reply answers on the query's key.
     answers = tuple(p for t in served for p in (f"{role}/{{id}}/{t.name}", f"{role}/*/{t.name}"))
@@ -94,7 +97,7 @@ def _grants(role: str, reads: Sequence[str], asks: Sequence[Topic], watches: Seq
         Grant("serve", "ingress", ("declare_queryable",), tuple(f"{role}/{{id}}/{t.name}" for t in served)),
         Grant("serve", "egress", ("query",), answers),
         Grant("serve", "ingress", ("reply",), answers),
-        Grant("read", "ingress", ("declare_subscriber",), tuple(extra.get("declares", reads))),
+        Grant("read", "ingress", ("declare_subscriber",), tuple(declares or reads)),
         Grant("read", "egress", ("put",), tuple(reads)),
         Grant("ask", "ingress", ("query",), tuple(f"world/{keys.WORLD_ID}/{t.name}" for t in asks)),
         Grant("ask", "egress", ("reply",), tuple(f"world/{keys.WORLD_ID}/{t.name}" for t in asks)),
@@ -104,7 +107,7 @@ def _grants(role: str, reads: Sequence[str], asks: Sequence[Topic], watches: Seq
     return [g for g in grants if g.keys]
 
 
-W = f"world/{keys.WORLD_ID}"
+_WORLD = f"world/{keys.WORLD_ID}"
 #: What each member role may do. What a role reads mirrors the subscriptions of its process
 #: (robot_agent.agent, station.server, world_server.server); the fleet test proves nothing is missing.
 ROLE_GRANTS: dict[str, list[Grant]] = {
@@ -119,8 +122,8 @@ ROLE_GRANTS: dict[str, list[Grant]] = {
     "station": _grants(
         "station",
         reads=(
-            f"{W}/{keys.CLOCK.name}",
-            f"{W}/{keys.WORLD_EVENT.name}",
+            f"{_WORLD}/{keys.CLOCK.name}",
+            f"{_WORLD}/{keys.WORLD_EVENT.name}",
             *(_from("robot", t, to_me=True) for t in (keys.BID, keys.AWARD_ACK, keys.PROGRESS, keys.DOCK_REQUEST)),
             _from("robot", keys.HELP),
             _from("robot", keys.ROBOT_INFO),
@@ -134,8 +137,8 @@ ROLE_GRANTS: dict[str, list[Grant]] = {
     "robot": _grants(
         "robot",
         reads=(
-            f"{W}/{keys.CLOCK.name}",
-            f"{W}/{keys.ROBOT_STATE.name}/{{id}}",
+            f"{_WORLD}/{keys.CLOCK.name}",
+            f"{_WORLD}/{keys.ROBOT_STATE.name}/{{id}}",
             _from("station", keys.ANNOUNCE),
             _from("robot", keys.ANNOUNCE),
             _from("station", keys.AWARD, to_me=True),
@@ -245,8 +248,12 @@ def _any_fleet(grant: Grant) -> list[str]:
 def _check_names(found: Sequence[Member], **names: Sequence[str]) -> None:
     for kind, values in names.items():
         for name in values:
-            if not keys._NAME.match(name):
-                raise AclError(f"--{kind[:-1]} {name!r}: not a certificate name btfleet issues (letters, digits, _.-)")
+            if name == "*":
+                raise AclError(f"--{kind[:-1]} '*': name one certificate, not a wildcard")
+            try:
+                check_name("certificate name", name)
+            except ValueError as exc:
+                raise AclError(f"--{kind[:-1]} {name!r}: {exc}") from None
             if any(m.cn == name for m in found):
                 raise AclError(f"--{kind[:-1]} {name!r} is also the certificate name of a fleet member")
 
