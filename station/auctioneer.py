@@ -25,6 +25,9 @@ Rules (docs/station.md has the full story):
   or the robot itself reports as holding that many, nor one it is already awarding; a full robot declines.
 - A transfer is a round run by the holding robot; the station follows it from what robots publish and keeps
   the record. A report for an older round is stale and answered with the authoritative TaskStatus.
+- Partitions (protocol/lease.py): a holder's tasks are re-auctioned only once it has been silent for the lease
+  plus a margin (``hearing``), also when its liveliness token went; an accept or report of a round older than
+  the task's latest never takes or completes it.
 """
 
 from __future__ import annotations
@@ -48,6 +51,7 @@ from protocol.messages import (
 )
 
 from . import joint
+from .hearing import Hearing
 from .ledger import Ledger
 from .records import HELD, TaskEntry, round_id
 from .rounds import Announce, AuctionConfig, Counters, Round, SendAward, parse_round
@@ -70,6 +74,8 @@ class Auctioneer(Ledger):
         self.unconfirmed: set[str] = set()
         self.grace_until: float | None = None
         self.counters = Counters()
+        #: When each robot was last heard: a silent holder's tasks wait for the lease and margin.
+        self.hearing = Hearing(self.config.holder_silence_s)
         #: Inside ``batch()``: events are taken in, decisions wait for the end of the batch.
         self._batching = 0
 
@@ -119,13 +125,18 @@ class Auctioneer(Ledger):
         self._pump()
 
     def robot_lost(self, robot: str, why: str = "liveliness lost") -> None:
-        """The robot vanished: free what it held or was being awarded, from its last reported progress."""
+        """The robot vanished: what it was being awarded goes on to the next bidder now; what it holds is
+        re-auctioned from its last reported progress once it has been silent for the lease and margin
+        (``Hearing``): cut off, it may still be driving until its own lease runs out."""
         self.alive.discard(robot)
         self.busy_elsewhere.pop(robot, None)
         self.distressed.discard(robot)
-        for entry in list(self.tasks.values()):
-            if entry.held and entry.robot == robot:
-                self._requeue_remaining(entry, f"robot {robot} {why}")
+        if self.hearing.due(robot, self.t):
+            for entry in list(self.tasks.values()):
+                if entry.held and entry.robot == robot:
+                    self._requeue_remaining(entry, f"robot {robot} {why}")
+        elif robot in self._held_by:
+            self.hearing.lost[robot] = f"robot {robot} {why}"
         self._drop_candidate(robot, why)
         self._pump()
 
@@ -145,6 +156,7 @@ class Auctioneer(Ledger):
                 self._award_next(rnd, f"candidate {robot} {why}")
 
     def bid(self, bid: Bid) -> None:
+        self.hearing.heard(bid.robot, bid.t)
         self.distressed.discard(bid.robot)
         parsed = parse_round(bid.auction_id)
         rnd = self.rounds.get(parsed[0]) if parsed else None
@@ -158,6 +170,7 @@ class Auctioneer(Ledger):
         self._pump()
 
     def ack(self, ack: AwardAck) -> None:
+        self.hearing.heard(ack.robot, ack.t)
         parsed = parse_round(ack.auction_id)
         entry = self.tasks.get(parsed[0]) if parsed else None
         if entry is None or parsed[1] != ack.round:
@@ -186,6 +199,7 @@ class Auctioneer(Ledger):
 
     def progress(self, p: TaskProgress) -> None:
         """A robot's report on a task of ours: progress, completion, failure or a transfer under way."""
+        self.hearing.heard(p.robot, p.t)
         self._report(p.task_id, p.robot, p.round, p.state, p.body, p.reason)
 
     def status_seen(self, status: TaskStatus, role: str, speaker: str) -> None:
@@ -194,12 +208,15 @@ class Auctioneer(Ledger):
             return
         if status.robot and status.task_id not in self.tasks:
             self._heard_holding(status.robot, status.task_id, status.state in HELD)
+        if role == "robot" and status.robot:
+            self.hearing.heard(status.robot, status.t)
         if role == "robot" and status.task_id in self.tasks and status.robot:
             self._report(status.task_id, status.robot, status.round, status.state, None, status.reason)
         self._pump()
 
     def robot_info(self, info: RobotInfo) -> None:
         """What a robot says of itself: the task it is committed to and the one queued after it, if any."""
+        self.hearing.heard(info.robot, info.t)
         self._heard_robot(info)
         self._pump()
 
@@ -220,6 +237,9 @@ class Auctioneer(Ledger):
             gone, self.unconfirmed, self.grace_until = sorted(self.unconfirmed - self.alive), set(), None
             for robot in gone:
                 self.robot_lost(robot, "gone while the station was down")
+        for robot, why in self.hearing.silent(list(self._held_by), self.now):
+            for entry in self.held_by(robot):
+                self._requeue_remaining(entry, why)
         closing = []
         for rnd in list(self.rounds.values()):
             if rnd.collecting:
@@ -378,6 +398,7 @@ class Auctioneer(Ledger):
         )
 
     def _assigned(self, entry: TaskEntry, rnd: Round, robot: str) -> None:
+        self.hearing.heard(robot, self.t)  # a new holder gets the whole lease from the hand-over
         del self.rounds[entry.id]
         entry.robot, entry.awarding, entry.no_bid_rounds = robot, False, 0
         how = f"(BID {rnd.value:.4g})" if rnd.ranking else "(award resumed after a restart)"
@@ -421,7 +442,10 @@ class Auctioneer(Ledger):
         if entry.terminal:  # a repeated final report, or a ghost: either way the record answers
             self._stale(entry)
             return
-        if entry.held and entry.robot == robot:
+        if entry.held and entry.robot == robot and round_ < entry.round and entry.state != TaskState.TRANSFERRING:
+            self.counters.stale_reports += 1  # from before it won the task again: no say in this round
+            self._stale(entry)
+        elif entry.held and entry.robot == robot:
             entry.round = max(entry.round, round_)  # a transfer round it runs itself
             self._holder_reports(entry, state, body, reason)
         elif state in HELD | {TaskState.COMPLETED}:
@@ -449,11 +473,13 @@ class Auctioneer(Ledger):
     ) -> None:
         """A robot says it holds our task although the record names someone else (or nobody).
 
-        A newer round, or the round the holder is transferring in, is a transfer and wins. An older round is
-        adopted only while the task is between holders and nobody is being awarded; otherwise the robot
-        gets the authoritative status and drops it.
+        A newer round, or the round the holder is transferring in, is a transfer and wins. The task's own
+        round is adopted only while the task is between holders and nobody is being awarded. An older round
+        never is (its task was auctioned again since: a late accept or "done" from before a partition must
+        not take or complete it); the robot gets the authoritative status and drops it.
         """
-        if entry.terminal:
+        if entry.terminal or round_ < entry.round:
+            self.counters.stale_reports += not entry.terminal
             self._stale(entry)
             return
         rnd = self.rounds.get(entry.id)
@@ -469,6 +495,7 @@ class Auctioneer(Ledger):
             self._stale(entry)
             return
         self.rounds.pop(entry.id, None)
+        self.hearing.heard(robot, self.t)
         entry.round = max(entry.round, round_)
         entry.robot, entry.awarding = robot, False
         self._take_body(entry, body)

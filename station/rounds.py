@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from protocol.lease import LEASE_S, REAUCTION_MARGIN_S
 from protocol.messages import AuctionAnnouncement, Award, Bid, BidKind, TaskStatus
 
 from .records import TaskEntry, round_id
@@ -38,6 +39,8 @@ class AuctionConfig:
     robot_capacity: int = 2
     #: Award rounds that close in the same step jointly (False: each round on its own, in order).
     joint: bool = True
+    #: A holder's tasks are re-auctioned only after it was silent this long (protocol/lease.py).
+    holder_silence_s: float = LEASE_S + REAUCTION_MARGIN_S
 
     def backoff(self, no_bid_rounds: int) -> float:
         return min(self.backoff_base_s * 2 ** max(0, no_bid_rounds - 1), self.backoff_max_s)

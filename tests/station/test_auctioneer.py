@@ -191,7 +191,9 @@ def test_holder_lost_requeues_the_rest_from_last_progress():
     a.progress(TaskProgress(task_id="s1-0001", robot="r1", round=1, body=body))
     assert a.tasks["s1-0001"].state == TaskState.UNDERWAY and a.tasks["s1-0001"].done_subtasks == 2
     a.take()
-    a.robot_lost("r1")
+    a.robot_lost("r1")  # its tasks wait for the lease and margin since its last word (t=0): protocol/lease.py
+    assert not of(a.take(), Announce)
+    a.clock(CFG.holder_silence_s)
     (ann,) = of(a.take(), Announce)
     assert ann.msg.round == 2 and (ann.msg.task.start.x, ann.msg.task.start.y) == (2, 2)
     a.bid(bid("s1-0001", 2, "r2", 2.0))

@@ -12,12 +12,16 @@ from collections import Counter
 import pytest
 
 from protocol import keys
+from protocol.lease import LEASE_S, REAUCTION_MARGIN_S
 from protocol.messages import HelpCall, HelpReason, Pose, TaskState, TaskStatus
 from protocol.transport import Envelope
 from station.store import read_events
 from tests.conftest import btfleet_cmd, read_line_with
 from tests.station.helpers import ClockPublisher, records, story, submission, submit, wait_until
 from tests.station.peers.bidder import Bidder
+
+#: A silent holder's tasks wait this long (simulated) before they are re-auctioned.
+SILENCE = LEASE_S + REAUCTION_MARGIN_S
 
 pytestmark = pytest.mark.e2e
 
@@ -31,6 +35,7 @@ def rig(router_endpoint, fleet, make_node, spawn, tmp_path):
     class Rig:
         endpoint = router_endpoint
         client = make_node("client", "tester")
+        publisher = clock
         db = tmp_path / "s1.db"
 
         @staticmethod
@@ -93,7 +98,7 @@ def test_robot_killed_mid_task_is_reauctioned_and_finished(rig):
     assert submit(rig.client, "s1", sub).task_id == "s1-0001"
     read_line_with(r1, "done s1-0001 1", timeout=20)
     wait_until(lambda: records(rig.client)["s1-0001"].progress > 0, 10, "the station hearing of r1's progress")
-    killed = time.monotonic()
+    killed, killed_t = time.monotonic(), rig.publisher.t
     r1.send_signal(signal.SIGKILL)
     done = wait_until(lambda: (r := records(rig.client)) and r["s1-0001"].state == TaskState.COMPLETED and r, 20,
                       "the task finished by r2")  # fmt: skip
@@ -101,8 +106,13 @@ def test_robot_killed_mid_task_is_reauctioned_and_finished(rig):
     assert (rec.robot, rec.round) == ("r2", 2) and r2.accepted == ["s1-0001/r2"]
     assert [s.done for s in rec.task.body] == [True] * 4
     assert (rec.task.header.start.x, rec.task.header.start.y) == (1, 1), "the rest starts at the last done goto"
-    lost = [t for t, s in poll() if "r1 liveliness lost" in s.reason]
-    assert lost and lost[0] - killed < 0.5, f"kill -9 seen after {lost[0] - killed if lost else None} s"
+    # kill -9 is seen at once (liveliness), but the task waits for the lease and margin since r1's last word
+    # (it reported every simulated second): a robot cut off by a partition could still be driving
+    lost = [(t, s) for t, s in poll() if "r1 liveliness lost" in s.reason]
+    assert lost, "the station re-auctioned r1's task when its token went"
+    wait = lost[0][1].t - killed_t
+    assert SILENCE - 1.5 <= wait <= SILENCE + 1.0, f"re-auctioned {wait:.2f} s after"
+    assert lost[0][0] - killed < SILENCE, "within the wait in wall time too (the clock runs 5x)"
 
 
 def test_hung_robot_is_seen_within_its_lease(rig):
