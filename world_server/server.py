@@ -48,6 +48,7 @@ from world_server import states
 from .bodies import RobotSpec
 from .clock import FreeClock, Lockstep
 from .grid import to_occupancy_grid
+from .identity import Owners
 from .world import World
 
 log = logging.getLogger("btfleet.world")
@@ -95,6 +96,8 @@ class WorldServer:
         #: Wall time the world took over a restarted fleet's time (docs/reliability.md, "World restart").
         self._resumed_at: float | None = None
         self._alive_robots: set[str] = set()
+        #: The process that owns each robot id: a second live one with the same id is refused.
+        self.owners = Owners(lambda robot: robot in self._alive_robots)
         self.ros2 = None
 
     # Zenoh set-up ------------------------------------------------------------------------------------------------
@@ -330,6 +333,7 @@ class WorldServer:
             return
         self.commands[msg.robot] += 1
         self.world.by_id[msg.robot].last_seq = msg.seq
+        self.owners.heard(msg.robot)
 
     def _ros_command(self, sample: RosSample) -> None:
         """A ROS 2 cmd_vel: refused like a btfleet command when it is of the wrong type, malformed or out of range."""
@@ -376,6 +380,12 @@ class WorldServer:
 
     def _register(self, msg: RobotRegistration) -> RegistrationReply:
         world = self.world
+        taken = self.owners.refusal(msg.robot, msg.instance)
+        if taken:
+            log.warning("registration of %s refused: %s", msg.robot, taken)
+            self._event(WorldEventKind.REJECTED, msg.robot, detail=taken)
+            return RegistrationReply(robot=msg.robot, accepted=False, error=taken, field="robot")
+        self.owners.registered(msg.robot, msg.instance)
         robot = world.by_id.get(msg.robot)
         if robot is None:
             resume = msg.resume if msg.resume is not None and msg.resume.epoch != self.epoch else None

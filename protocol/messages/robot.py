@@ -109,6 +109,9 @@ class RobotRegistration(Message, kw_only=True):
     initial_battery_pct: Percent | None = None
     #: Set when the robot registers again with a restarted world (a new ``Clock.epoch``): where it was.
     resume: RobotResume | None = None
+    #: Unique to the registering process (e.g. ``<pid>-<start ns>``): the world refuses another process's
+    #: registration of an id whose owner is live. Empty: not checked (older robots).
+    instance: Annotated[str, msgspec.Meta(max_length=64)] = ""
 
 
 class RegistrationReply(Message, kw_only=True):
