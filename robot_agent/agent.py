@@ -18,6 +18,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import logging
+import os
 import threading
 import time
 from pathlib import Path
@@ -93,6 +94,7 @@ class RobotAgent:
             battery_capacity_wh=config.battery_capacity_wh,
             battery_health=config.battery_health,
             initial_battery_pct=config.initial_battery_pct,
+            instance=f"{os.getpid()}-{time.time_ns()}",  # this process: the world refuses a second live r1
         )
         self.platform = make_platform(config, self.node, registration, lambda: self.clock)
         self.limits = MotionLimits(max_v=config.max_v, max_w=config.max_w, max_acc=config.max_acc, radius=config.radius)
