@@ -8,7 +8,9 @@ from typing import Annotated
 
 import typer
 
-app = typer.Typer(help="Context Information Database: train and inspect the CID network.", no_args_is_help=True)
+app = typer.Typer(
+    help="Context Information Database: train the initial CID network on synthetic data.", no_args_is_help=True
+)
 
 
 @app.command("train-synthetic")
