@@ -93,3 +93,26 @@ def _spec(robot_id: str):
     from world_server.bodies import RobotSpec
 
     return RobotSpec(robot_id, 0.25, 20.0, 0.5, 1.5, 0.5)
+
+
+def test_a_restarted_world_starts_its_obstacles_at_their_seeded_places_clear_of_resumed_robots():
+    """What a restart does not restore, on purpose (docs/reliability.md, "World restart"): the dynamic
+    obstacles start again where the seed puts them, not where the last snapshot showed them. The world keeps
+    no state on disk, a snapshot has their positions but not their goals, pauses or RNG, and the robots see
+    obstacles only through their scans; a resumed robot is placed clear of the new crowd."""
+    before = World(load_map("paper"), seed=5, obstacles=6)
+    seeded = before.obstacle_xy.copy()
+    for _ in range(300):  # 60 s: the crowd wanders off
+        before.step()
+    moved = before.obstacle_xy.copy()
+    assert max(math.dist(a, b) for a, b in zip(seeded, moved, strict=True)) > 2.0
+
+    again = World(load_map("paper"), seed=5, obstacles=6)  # the restarted world: same command line
+    assert again.obstacle_xy.tolist() == seeded.tolist(), "seeded places, not the last snapshot's"
+    # a robot that stood where an obstacle now starts is respawned clear of it
+    ox, oy = (float(v) for v in seeded[0])
+    x, y, _ = again.free_near((ox, oy, 0.0), 0.25)
+    radius = float(again.crowd.radius[0])
+    assert math.dist((x, y), (ox, oy)) >= 0.25 + radius
+    again.add_robot(_spec("r1"), (x, y, 0.0))
+    again.step()
