@@ -36,6 +36,8 @@ def build(
     interval: float = 0.1,
     blackboard: Blackboard | None = None,
     leaf_factory: LeafFactory | None = None,
+    max_wakeups: int = 1000,
+    wake_up: bool = True,
 ) -> Tree:
     """A ``Tree`` for ``tree_id`` (default: the main tree); raises ``TreeFileError`` listing every problem."""
     problems = check(doc, registry)
@@ -121,7 +123,16 @@ def build(
                 for s in missing
             ]
         )
-    return Tree(root, clock=clock, interval=interval, blackboard=root_bb, name=main, enums=reg.enums)
+    return Tree(
+        root,
+        clock=clock,
+        interval=interval,
+        blackboard=root_bb,
+        name=main,
+        enums=reg.enums,
+        max_wakeups=max_wakeups,
+        wake_up=wake_up,
+    )
 
 
 def _attach_scripts(node: Node, spec: NodeSpec) -> None:

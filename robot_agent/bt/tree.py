@@ -39,8 +39,12 @@ class Tree:
         name: str = "MainTree",
         enums: dict[str, int] | None = None,
         max_wakeups: int = 1000,
+        wake_up: bool = True,
     ) -> None:
         self.root = root
+        #: Nodes may ask for a wake-up (BehaviorTree.CPP's ``requiresWakeUp()``: true in every tree its
+        #: factory builds, false for nodes assembled by hand, which BehaviorTree.CPP's fixtures test).
+        self.wake_enabled = wake_up
         #: The wake-up signal every node shares (a one-item list: the cheapest mutable cell to test).
         self.wake: list[bool] = [False]
         self.enums: dict[str, int] = dict(enums or {})
@@ -142,6 +146,17 @@ class Tree:
             raise TickError(f"the root {self.root.name!r} returned {s!r}; a node must return a status")
         if s != RUNNING and s != SKIPPED and self._root_keeps:
             self.root.status = IDLE
+        self.tick_count += 1
+        self.status = s
+        if self._observers:
+            self._notify()
+        return s
+
+    def execute_root(self) -> int:
+        """One pass of the root as a parent would tick it (BehaviorTree.CPP's ``root.executeTick()``):
+        no wake-up re-ticks and no reset of the root when it finishes."""
+        self.passes += 1
+        s = self._tick()
         self.tick_count += 1
         self.status = s
         if self._observers:

@@ -120,7 +120,7 @@ def chain_ticks(passing: int, deciding: int) -> tuple[Callable, Callable, Callab
             s = ticks[k]()
             if s == passing:
                 k += 1
-                if prev == IDLE and k < n:
+                if prev == IDLE and k < n and self.tree.wake_enabled:
                     self._idx = k
                     self._last = k - 1
                     self._tail = passing

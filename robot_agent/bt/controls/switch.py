@@ -6,24 +6,25 @@ Cases compare as BehaviorTree.CPP's ``CheckStringEquality``: equal text, or both
 
 from __future__ import annotations
 
+import re
+
 from ..ports import input_port
 from ..status import RUNNING, SKIPPED
 from ._common import Recording
 
+_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
+
 
 def same_case(variable: str, value: str, enums: dict[str, int]) -> bool:
-    """BehaviorTree.CPP's ``details::CheckStringEquality``."""
+    """BehaviorTree.CPP's ``details::CheckStringEquality``: equal text, else equal numbers (the whole text
+    must be the number: ``"5 "`` is not 5), enum names read as their values."""
     if variable == value:
         return True
 
     def number(text: str) -> float | None:
-        text = text.strip()
         if text in enums:
             return float(enums[text])
-        try:
-            return float(text)
-        except ValueError:
-            return None
+        return float(text) if _NUMBER.fullmatch(text) else None
 
     a, b = number(variable), number(value)
     return a is not None and b is not None and abs(a - b) <= 1.1920928955078125e-07

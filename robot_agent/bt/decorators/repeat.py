@@ -47,7 +47,7 @@ class _Loop(Decorator):
                     limit = self.get_input(self.count_port, limit)
                 looping = self._done < limit or limit == -1
                 self.reset_child()
-                if prev == IDLE and looping:
+                if prev == IDLE and looping and self.tree.wake_enabled:
                     self.wake_up()
                     return RUNNING
             elif s == self.ends:

@@ -89,6 +89,8 @@ def _check_node(spec: NodeSpec, doc: Document, reg: Registry, twins: dict[str, N
     elif high is not None and n > high:
         bad(f"{spec.id!r} takes at most {high} children, it has {n}")
     out.extend(_check_scripts(spec, model))
+    if spec.id == "ReactiveSequence" and sum(c.id == "AsyncSequence" and not c.subtree for c in spec.children) > 1:
+        bad("a ReactiveSequence cannot have more than one async child (AsyncSequence)")
     for name, text in spec.ports.items():
         port = model.port_map.get(name)
         if port is None:
