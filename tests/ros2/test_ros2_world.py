@@ -4,6 +4,7 @@ over the wire carries rosbags' type hashes and rmw_zenoh's attachment; bad cmd_v
 
 from __future__ import annotations
 
+import itertools
 import math
 import threading
 import time
@@ -106,8 +107,16 @@ def test_the_wire_carries_rosbags_hashes_and_rmw_zenoh_attachments(ros_world, ro
             seen.setdefault(str(sample.key_expr), []).append(sample.attachment.to_bytes())
 
     sub = session.declare_subscriber("0/**", on_sample)
+    wanted = {"clock", "r1/odom", "r1/scan", "r1/battery_state", "r1/tf"}
+
+    def topics():
+        with lock:
+            return {k.split("/", 1)[1].rsplit("/", 2)[0] for k, v in seen.items() if len(v) >= 3}
+
     try:
-        time.sleep(1.0)
+        deadline = time.monotonic() + 20
+        while not wanted <= topics() and time.monotonic() < deadline:
+            time.sleep(0.05)
         tokens = [str(r.ok.key_expr) for r in session.liveliness().get("@ros2_lv/0/**", timeout=2.0) if r.ok]
     finally:
         sub.undeclare()
@@ -115,14 +124,14 @@ def test_the_wire_carries_rosbags_hashes_and_rmw_zenoh_attachments(ros_world, ro
     with lock:
         keys = dict(seen)
     types = {names.dds_type_name(t): t for t in m.TYPES}
-    assert {k.split("/", 1)[1].rsplit("/", 2)[0] for k in keys} >= {"clock", "r1/odom", "r1/scan", "r1/battery_state",
-                                                                   "r1/tf"}  # fmt: skip
+    assert {k.split("/", 1)[1].rsplit("/", 2)[0] for k in keys} >= wanted
     for key, attachments in keys.items():
         dds, type_hash = names.split_key(key)
         assert type_hash == m.STORE.hash_rihs01(types[dds]), key
         parsed = [SdkAttachment.from_bytes(a) for a in attachments]
         seqs = [a.sequence_id for a in parsed]
-        assert seqs == list(range(seqs[0], seqs[0] + len(seqs))), f"{key}: sequence numbers {seqs[:5]}..."
+        # rising one by one, but a best-effort or congested sample may be dropped on the way
+        assert all(b > a for a, b in itertools.pairwise(seqs)) and seqs[-1] - seqs[0] >= len(seqs) - 1, key
         assert all(len(a.gid) == names.GID_SIZE for a in parsed) and len({a.gid for a in parsed}) == 1
         assert abs(parsed[-1].timestamp_ns - time.time_ns()) < 10e9
     assert any(t.endswith("/NN/%/%r1/btfleet_world") for t in tokens), tokens
