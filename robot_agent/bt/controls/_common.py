@@ -204,6 +204,7 @@ class Chain(Control):
 
     def _decide(self, k: int, s: int) -> int:
         if self._keep:
+            self._idx = k
             for i in range(k, self._n):
                 self.halt_child(i)
         else:

@@ -3,7 +3,8 @@
 ``RunOnce then_skip``: tick the child until it finishes once; afterwards SKIPPED (``then_skip`` true, the
 default) or the status it finished with, for ever (a halt does not reset it, as in BehaviorTree.CPP).
 ``Precondition if else``: tick the child while the script ``if`` holds (checked when the child is not
-running), else return ``else`` (default FAILURE).
+running), else return ``else`` (default FAILURE). As in BehaviorTree.CPP, a halt does not make it check
+``if`` again: the child that was running is ticked again on the next tick.
 """
 
 from __future__ import annotations
@@ -77,6 +78,5 @@ class Precondition(Decorator):
             self.status = s
         return s
 
-    def halt(self) -> None:
-        self._running = False
-        super().halt()
+    # no halt() of its own: BehaviorTree.CPP does not forget that the child was running when halted, so
+    # the next tick resumes the child without checking ``if`` again
