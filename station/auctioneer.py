@@ -240,6 +240,10 @@ class Auctioneer(Ledger):
         for robot, why in self.hearing.silent(list(self._held_by), self.now):
             for entry in self.held_by(robot):
                 self._requeue_remaining(entry, why)
+        if self.hearing.back:  # a robot back from silence (a healed partition) hears the queue at once
+            self.hearing.back.clear()
+            for entry in map(self.tasks.get, self._queued):
+                entry.not_before = min(entry.not_before, self.now)
         closing = []
         for rnd in list(self.rounds.values()):
             if rnd.collecting:

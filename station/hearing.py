@@ -21,10 +21,16 @@ class Hearing:
         self.last: dict[str, float] = {}
         #: robot -> why its token went (liveliness lost), until its tasks are re-auctioned.
         self.lost: dict[str, str] = {}
+        #: Robots whose tasks went to others for their silence, and those of them heard again since.
+        self.silenced: set[str] = set()
+        self.back: set[str] = set()
 
     def heard(self, robot: str, t: float) -> None:
         if math.isfinite(t):
             self.last[robot] = max(self.last.get(robot, -math.inf), t)
+            if robot in self.silenced:
+                self.silenced.discard(robot)
+                self.back.add(robot)
 
     def due(self, robot: str, now: float) -> bool:
         """Silent for ``silence_s`` (or never heard at all): its tasks may go to others."""
@@ -40,4 +46,5 @@ class Hearing:
                 lost = self.lost.pop(robot, None)
                 why = f"not heard since t={self.last[robot]:g} (lease + margin {self.silence_s:g} s)"
                 out.append((robot, f"{lost}, {why}" if lost else why))
+                self.silenced.add(robot)
         return out

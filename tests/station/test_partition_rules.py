@@ -103,3 +103,16 @@ def test_late_done_report_of_the_holder_from_an_older_round_is_stale():
     assert a.tasks["s1-0001"].state == TaskState.ASSIGNED, "round 1's late completion counted in round 2"
     a.progress(TaskProgress(task_id="s1-0001", robot="r1", round=2, state=TaskState.COMPLETED, t=WAIT + 5))
     assert a.tasks["s1-0001"].state == TaskState.COMPLETED
+
+
+def test_a_robot_heard_again_after_its_silence_hears_the_queue_without_back_off():
+    a = held_by_r1()
+    a.robot_lost("r2")  # r2 is gone: nobody can take r1's task when it is re-auctioned
+    a.clock(WAIT + 0.1)
+    a.clock(WAIT + 3.0)  # round 2 had no bidder: backed off
+    e = a.tasks["s1-0001"]
+    assert e.state == TaskState.QUEUED and e.not_before > WAIT + 3.0, (e.state, e.not_before)
+    a.take()
+    a.robot_info(RobotInfo(robot="r1", t=WAIT + 3.0))  # the partition healed
+    a.clock(WAIT + 3.2)
+    assert [x.msg.round for x in of(a.take(), Announce)] == [3], "announced at once, not after the back-off"
