@@ -22,6 +22,7 @@ from protocol.transport import Envelope, LivelinessChange
 
 from .commitment import Commitment
 from .context import RobotFacts
+from .lease import OwnerLease
 from .skills import Skills
 
 if TYPE_CHECKING:
@@ -72,7 +73,7 @@ class Dispatcher:
             keys.TRANSFER_ACK: lambda env: apply(s.transfer.on_transfer_ack(env.msg)),
             keys.TASK_STATUS: self._task_status(s),
             keys.DOCK: lambda env: s.recharger.on_reservation(env.msg),
-            keys.STATION_INFO: lambda env: self._station_info(env.msg),
+            keys.STATION_INFO: lambda env: self._station_info(env.msg, s.executor.lease),
             keys.BT_TREE: serve_tree,
         }
 
@@ -114,8 +115,10 @@ class Dispatcher:
         if handler is not None:
             handler(env)
 
-    def _station_info(self, info: StationInfo) -> None:
-        """A station's pose and free docks; a station the map does not show becomes a return target too."""
+    def _station_info(self, info: StationInfo, lease: OwnerLease) -> None:
+        """A station's pose and free docks (and a word that renews the lease on its tasks); a station the map
+        does not show becomes a return target too."""
+        lease.heard_from(info.station, info.t)
         self.facts.stations[info.station] = info
         where = (info.pose.x, info.pose.y)
         known = self.planner.stations.get(info.station)

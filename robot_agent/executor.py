@@ -39,6 +39,7 @@ from .bt import FAILURE, RUNNING, SUCCESS
 from .context import Assignment, Outbox, RobotContext
 from .decisions import Carry, Decision, DropQueued, Outcome, Release
 from .driver import Steering
+from .lease import OwnerLease
 from .robot_cid import Leg, RobotCID
 
 log = logging.getLogger("btfleet.robot.executor")
@@ -87,6 +88,8 @@ class Executor:
         #: (task id, round) of tasks the robot told their owner it does not hold.
         self.disowned: set[tuple[str, int]] = set()
         self._handover_at: tuple[int, float] | None = None
+        #: No sub-task step once the owner has been silent for the lease (robot_agent/lease.py).
+        self.lease = OwnerLease()
 
     # Commitment -------------------------------------------------------------------------------------
     def begin(self, a: Assignment) -> None:
@@ -124,6 +127,8 @@ class Executor:
                     FAILURE, self.abort(f"no TaskTransfer from {a.auctioneer} within {self.transfer_wait_s:g} s")
                 )
             return Outcome(RUNNING)
+        if not self.lease.allows(a.task_id, a.round, a.owner, ag.now):
+            return Outcome(RUNNING, self._on_hold(a))
         body = a.task.body
         i = next((k for k, s in enumerate(body) if not s.done), None)
         if i is None:
@@ -144,6 +149,15 @@ class Executor:
         elif isinstance(sub, Pick | Drop | Wait) and ag.now - self._sub_started < sub.duration_s:
             return Outcome(RUNNING)
         return Outcome(RUNNING, self._done(a, i))
+
+    def _on_hold(self, a: Assignment) -> tuple[Decision, ...]:
+        """The owner has been silent for longer than the lease: stand still and report to it until it answers
+        (``on_status``); a timed sub-task starts its time again afterwards."""
+        self.steering.stop()
+        self._sub = None
+        if self.lease.report_due(self.ctx.now):
+            self.report(TaskState.UNDERWAY if any(s.done for s in a.task.body) else TaskState.ASSIGNED)
+        return ()
 
     def _arrived_at(self, i: int) -> float:
         """When the robot arrived at the handover point (the timer starts on the first arrived step)."""
@@ -260,6 +274,7 @@ class Executor:
         if final and role == "station" and speaker == final.owner and status.state == TaskState.COMPLETED:
             del self.finals[status.task_id]
         if role == "station":
+            self.lease.answered(status, speaker, self.ctx.id, self.ctx.now)
             self._disown(status, speaker)
         me = self.ctx.id
         out: tuple[Decision, ...] = ()

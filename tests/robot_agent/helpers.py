@@ -25,9 +25,13 @@ from protocol.messages import (
     Clock,
     GoTo,
     HelpCall,
+    MapRequest,
+    OccupancyGrid,
     PlannedPath,
     Point,
     RobotInfo,
+    StationInfo,
+    StationSite,
     StepDone,
     SubTask,
     Task,
@@ -78,9 +82,27 @@ class ScriptedStation:
         self.heard = Heard()
         self.clock: Clock | None = None
         self.counter = 0
+        #: Like a station, it says it is there every simulated second (StationInfo): robots hold a task
+        #: without a word from its owner for longer than the lease (robot_agent/lease.py).
+        self.site = self._site()
+        self._info_at = -1e18
 
     def close(self) -> None:
         self.node.close()
+
+    def _site(self) -> StationSite | None:
+        """This station as the world's map has it (a station the map lacks would become a new return target)."""
+        for answer in self.node.query(keys.MAP, WORLD_ID, MapRequest(), timeout=5.0, role="world"):
+            if isinstance(answer, OccupancyGrid):
+                return next((site for site in answer.stations if site.id == self.id), None)
+        return None
+
+    def _info(self, t: float) -> None:
+        if self.site is not None and t - self._info_at >= 1.0:
+            self._info_at = t
+            n = len(self.site.docks)
+            info = StationInfo(station=self.id, pose=self.site.pose, docks_total=n, docks_free=n, t=t)
+            self.node.publish(keys.STATION_INFO, info)
 
     @property
     def now(self) -> float:
@@ -96,6 +118,7 @@ class ScriptedStation:
             if isinstance(m, Clock):
                 if self.clock is None or m.step > self.clock.step:
                     self.clock = m
+                    self._info(m.t)
             elif isinstance(m, Bid):
                 h.bids.append(m)
             elif isinstance(m, AwardAck):
