@@ -188,9 +188,6 @@ class HostsChaos(Chaos):
             watch = Node(TransportSettings(mode="client", connect=[run.endpoint]), run.fleet, "client", "reports")
             self.reports = Reports(watch)
             run.start("hosts", self._remote_specs(run))
-            for f in self.links:
-                if f.kind == "link-delay":
-                    self._note(run, 0.0, "link-delay", f"host {f.host}", ms=f.value, jitter_ms=f.jitter)
 
     def _remote_specs(self, run) -> list[ProcessSpec]:
         """Routers B (and C) on the runner's loopback port, each connecting to router A (through the delay
@@ -227,6 +224,9 @@ class HostsChaos(Chaos):
                 for name, proc in run.procs.sups["robots"].procs.items():
                     out = subprocess.run(["ip", "netns", "identify", str(proc.pid)], capture_output=True, text=True)
                     self.seen_in[name.split("@", 1)[1]] = out.stdout.strip()
+                for f in self.links:  # in the path from the start (the relay)
+                    if f.kind == "link-delay":
+                        self._note(run, run.obs.t, "link-delay", f"host {f.host}", ms=f.value, jitter_ms=f.jitter)
             t = run.obs.t
             for i, f in enumerate(self.links):
                 if f.kind != "link-delay":

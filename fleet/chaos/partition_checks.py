@@ -213,30 +213,47 @@ def _holder_at(audit, task: str, robot: str, t: float) -> bool:
     return state is not None and state[0] in HELD and state[1] == robot
 
 
+def _committed_at(samples: list[tuple[float, str | None]], t: float) -> str | None:
+    """The task a robot last said it was committed to at or before ``t``."""
+    before = [task for at, task in sorted(samples, key=lambda s: s[0]) if at <= t]
+    return before[-1] if before else None
+
+
 def _partitioned_hold(run, chaos, reports: list[Report], logs, audit) -> Invariant:
-    problems, checked = [], 0
+    """Every robot committed to a task when its host was cut off for longer than the lease took no sub-task
+    step of it from the lease's end until its owner answered: it logged a hold and an answer with nothing
+    done in between, or the owner's status reached it before its first step (then it never worked on the
+    task again unless the record named it the holder)."""
+    problems, held, answered_first = [], 0, 0
     seen = holds(logs)
+    samples = chaos.claims.samples if chaos.claims else {}
     for host, down, up in chaos.outages:
         if up - down <= LEASE_S:
             continue
         for robot in (r for r, h in chaos.placement.items() if h == host):
-            held = [t for t in run.task_ids if _holder_at(audit, t, robot, down)]
-            for task in held:
-                checked += 1
-                hold = next((h for h in seen.get(robot, []) if h["task"] == task and h["t"] >= down), None)
-                if hold is None or "answered_t" not in hold:
-                    problems.append(f"{robot} held {task} when host {host} was cut off ({down:.1f}-{up:.1f}) but "
-                                    f"logged {'no hold' if hold is None else 'no answer'}")  # fmt: skip
-                    continue
-                moved = [r for r in work(reports) if r.robot == robot and r.task == task
-                         and down + LEASE_S < r.t < hold["answered_t"]]  # fmt: skip
-                if moved:
-                    problems.append(f"{robot} advanced {task} while on hold: t={moved[0].t:.1f}")
+            task = _committed_at(samples.get(robot, []), down)
+            if task is None or not _holder_at(audit, task, robot, down):
+                continue
+            hold = next((h for h in seen.get(robot, []) if h["task"] == task and h["t"] >= down), None)
+            later = [r for r in work(reports) if r.robot == robot and r.task == task and r.t > down + LEASE_S]
+            if hold is not None:
+                held += 1
+                if "answered_t" not in hold:
+                    problems.append(f"{robot} held {task} from t={hold['t']:.1f} and its station never answered")
+                later = [r for r in later if r.t < hold.get("answered_t", float("inf"))]
+                if later:
+                    problems.append(f"{robot} advanced {task} while on hold: t={later[0].t:.1f}")
+                continue
+            answered_first += 1
+            stray = [r for r in later if not _holder_at(audit, task, robot, r.t)]
+            if stray:
+                problems.append(f"{robot} advanced {task} at t={stray[0].t:.1f} after the outage ({down:.1f}-"
+                                f"{up:.1f}) without a hold, and the record did not name it")  # fmt: skip
     detail = "; ".join(problems) or (
-        f"{checked} robot(s) holding a task held until their station answered"
-        if checked
-        else "no robot held a task through an outage longer than the lease"
-    )
+        f"{held} robot(s) held until their station answered, {answered_first} heard their station's answer "
+        "before any step" if held + answered_first else "no robot was committed to a task through an outage "
+        "longer than the lease"
+    )  # fmt: skip
     return Invariant("a partitioned robot stops and holds (lease rule)", not problems, detail)
 
 
