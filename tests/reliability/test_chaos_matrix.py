@@ -29,6 +29,10 @@ CELLS = {
     "station-down-at-a-completion": "kill-station@25.5:15",
     "world-restarted": "restart-world@8:1",
     "robot-killed+world-restarted": "kill-robot@8; restart-world@20:1",
+    # the world restarts while a robot is stopped (SIGSTOP 5 s; in lockstep the clock waits for it, so both
+    # at t=8, in this order): the new world waits up to its lockstep timeout for the hung robot, which
+    # registers again (resumed) when it wakes
+    "robot-hung+world-restarted": "hang-robot:r1@8:5; restart-world@8:1",
 }
 
 
@@ -56,12 +60,15 @@ def test_chaos_cell_keeps_every_invariant(tmp_path, cell):
         assert kill["holding"] != "-", "the robot killed held a task"
         assert "robot@" in text and "killed on purpose: robot@" in result["report"]
     if "hang-robot" in CELLS[cell]:
-        assert injected == ["hang-robot", "resumed"]
+        assert [f for f in injected if f in ("hang-robot", "resumed")] == ["hang-robot", "resumed"]
     if "kill-station" in CELLS[cell]:
         assert injected == ["kill-station", "restarted"]
         assert "kept over 1 restart(s)" in result["report"] and "0 task(s) kept" not in result["report"]
     if "restart-world" in CELLS[cell]:
-        assert sorted(f for f in injected if f != "kill-robot") == ["restart-world", "restarted"]
+        assert sorted(f for f in injected if f not in ("kill-robot", "hang-robot", "resumed")) == [
+            "restart-world",
+            "restarted",
+        ]
         # the new world took over the fleet's time, and every robot still alive registered with it again
         new_world = (out / "logs" / "world~1.log").read_text()
         assert "world restart: resuming at step" in new_world and "lockstep: resuming at step" in new_world
@@ -69,5 +76,7 @@ def test_chaos_cell_keeps_every_invariant(tmp_path, cell):
         for log in (p for p in logs if p.name.startswith("robot@") and p.stem not in killed):
             assert "world restarted (epoch" in log.read_text() and "registered again at" in log.read_text(), log.name
             assert f"registered {log.stem.split('@')[1]} at" in new_world
+        if "hang-robot" in CELLS[cell]:  # restarted while the robot was stopped; it registered again on waking
+            assert injected == ["hang-robot", "restart-world", "restarted", "resumed"], injected
     print(f"| {cell} | {CELLS[cell]} | {result['tasks']['completed']}/{result['tasks']['total']} | "
           f"{sum(i['held'] for i in result['invariants'])}/5 | {result['wall_s']} s |")  # fmt: skip
