@@ -14,6 +14,7 @@ export function robotColour(id) {
   if (!m) for (const c of id) n = (n * 31 + c.charCodeAt(0)) >>> 0;
   return PALETTE[((n % PALETTE.length) + PALETTE.length) % PALETTE.length];
 }
+const UNHELD = "#8a94a6";  // a task nobody holds yet
 const esc = s => String(s ?? "").replace(/[&<>"]/g, c => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" })[c]);
 
 export class FleetView {
@@ -22,7 +23,7 @@ export class FleetView {
     this.onSelectRobot = onSelectRobot;
     this.el = document.getElementById("map");
     this.layers = {};
-    for (const name of ["grid", "stations", "tasks", "paths", "obstacles", "alerts", "robots", "help"]) {
+    for (const name of ["grid", "stations", "tasks", "paths", "obstacles", "alerts", "robots", "help", "labels"]) {
       this.layers[name] = svg("g", { class: `layer-${name}` }, this.el);
     }
     this.bounds = null;
@@ -39,7 +40,7 @@ export class FleetView {
 
   setBounds(x0, y0, x1, y1) {
     const pad = 1;
-    this.bounds = { x0, y0, x1, y1, top: y1 };
+    this.bounds = { x0, y0, x1, y1, top: y1, pad };
     this.el.setAttribute("viewBox", `${x0 - pad} ${-pad} ${x1 - x0 + 2 * pad} ${y1 - y0 + 2 * pad}`);
     this.scale = Math.max(x1 - x0, y1 - y0) / 50;  // marker size relative to the seed's 50 m map
   }
@@ -97,9 +98,9 @@ export class FleetView {
     for (const st of sites) {
       const g = svg("g", { class: "station", "data-station": st.id }, layer);
       svg("rect", { x: st.pose.x - 0.5 * s, y: this.Y(st.pose.y) - 0.5 * s, width: s, height: s }, g);
-      svg("text", { x: st.pose.x + 0.7 * s, y: this.Y(st.pose.y) + 0.3 * s, "font-size": 0.9 * s }, g).textContent = st.id;
       for (const d of st.docks || []) svg("circle", { cx: d.x, cy: this.Y(d.y), r: 0.3 * s, class: "dock" }, g);
     }
+    this.placeLabels();
   }
 
   // ---- dynamic layers ------------------------------------------------------------------------------------
@@ -130,12 +131,11 @@ export class FleetView {
         svg("rect", { x: -rad, y: rad * 1.3, width: (2 * rad * battery) / 100, height: 0.25 * s, class: "battery",
                       fill: battery < 20 ? "#d62828" : "#1a9a3a" }, g);
       }
-      const label = svg("text", { x: rad * 1.4, y: -rad * 0.9, "font-size": 0.9 * s }, g);
-      label.textContent = `${id} ${row.state || ""}`;
-      label.setAttribute("font-size", 1.1 * s);
       g.addEventListener("click", () => this.onSelectRobot(id));
     }
     this.el.dataset.robots = String(Object.keys(frame.robots || {}).length);
+    this.frame = frame;
+    this.placeLabels();
   }
 
   // Each robot's planned path (its PlannedPath), from where it was planned to the goal, in the robot's
@@ -145,9 +145,11 @@ export class FleetView {
     layer.replaceChildren();
     if (!this.bounds || !this.live) return;
     const s = this.scale || 1;
+    const table = this.store.robots || {};
     for (const [id, p] of Object.entries(this.store.paths || {})) {
       const pts = p.points || [];
-      if (pts.length < 4) continue;
+      // A robot without a task (idle, charging, offline) drives nowhere: its last plan is history.
+      if (pts.length < 4 || !(table[id] || {}).task) continue;
       const xy = [];
       for (let i = 0; i + 1 < pts.length; i += 2) xy.push(`${pts[i]},${this.Y(pts[i + 1])}`);
       const colour = robotColour(id);
@@ -169,11 +171,105 @@ export class FleetView {
     for (const t of Object.values(this.store.tasks || {})) {
       if (!t.start || !t.goal) continue;
       const done = t.state === "completed" || t.state === "failed";
-      const g = svg("g", { class: `task${done ? " done" : ""}`, "data-task": t.id, "data-state": t.state }, layer);
-      svg("line", { x1: t.start[0], y1: this.Y(t.start[1]), x2: t.goal[0], y2: this.Y(t.goal[1]), class: "task-line" }, g);
-      svg("rect", { x: t.start[0] - 0.3 * s, y: this.Y(t.start[1]) - 0.3 * s, width: 0.6 * s, height: 0.6 * s, class: "task-start" }, g);
-      svg("circle", { cx: t.goal[0], cy: this.Y(t.goal[1]), r: 0.4 * s, class: "task-goal" }, g);
-      svg("text", { x: t.goal[0] + 0.5 * s, y: this.Y(t.goal[1]) - 0.4 * s, "font-size": 0.8 * s }, g).textContent = t.id;
+      // In its holder's colour, so the map shows who does what; grey while nobody holds it.
+      const colour = t.robot ? robotColour(t.robot) : UNHELD;
+      const g = svg("g", { class: `task${done ? " done" : ""}`, "data-task": t.id, "data-state": t.state,
+                            "data-colour": colour }, layer);
+      svg("line", { x1: t.start[0], y1: this.Y(t.start[1]), x2: t.goal[0], y2: this.Y(t.goal[1]), class: "task-line",
+                    style: `stroke: ${colour}` }, g);
+      svg("rect", { x: t.start[0] - 0.3 * s, y: this.Y(t.start[1]) - 0.3 * s, width: 0.6 * s, height: 0.6 * s,
+                    class: "task-start", style: `fill: ${colour}` }, g);
+      svg("circle", { cx: t.goal[0], cy: this.Y(t.goal[1]), r: 0.4 * s, class: "task-goal", style: `stroke: ${colour}` }, g);
+    }
+    this.placeLabels();
+  }
+
+  // ---- labels: placed last, around what they name, clear of robots, docks and each other, inside the map --
+  labelSpecs() {
+    const s = this.scale || 1;
+    const specs = [];
+    const sites = (this.store.map && this.store.map.stations) || (this.store.world || {}).stations || [];
+    for (const st of sites) {
+      // away from its docks: they sit in front of the station
+      const docks = st.docks || [];
+      const dx = docks.length ? docks.reduce((a, d) => a + d.x, 0) / docks.length - st.pose.x : 0;
+      const dy = docks.length ? docks.reduce((a, d) => a + d.y, 0) / docks.length - st.pose.y : 0;
+      const order = Math.abs(dx) >= Math.abs(dy) ? (dx > 0 ? ["left", "above", "below", "right"] : ["right", "above", "below", "left"])
+        : (dy > 0 ? ["below", "left", "right", "above"] : ["above", "left", "right", "below"]);
+      specs.push({ key: `station:${st.id}`, text: st.id, x: st.pose.x, y: st.pose.y, r: 0.6 * s, size: 0.9 * s, order });
+    }
+    const table = this.store.robots || {};
+    for (const [id, p] of Object.entries((this.frame || {}).robots || {})) {
+      const state = (table[id] || {}).state || "";
+      specs.push({ key: `robot:${id}`, text: `${id} ${state}`.trim(), x: p.x, y: p.y, r: 0.9 * s, size: 1.0 * s });
+    }
+    for (const t of Object.values(this.store.tasks || {})) {
+      if (!t.goal) continue;
+      const done = t.state === "completed" || t.state === "failed";
+      specs.push({ key: `task:${t.id}`, text: t.id, x: t.goal[0], y: t.goal[1], r: 0.45 * s, size: 0.8 * s,
+                   cls: done ? "done" : "", colour: t.robot ? robotColour(t.robot) : UNHELD });
+    }
+    return specs;
+  }
+
+  // What labels must not cover: robot bodies, station squares and docks (SVG units, y down).
+  occupied() {
+    const s = this.scale || 1;
+    const boxes = [];
+    const around = (x, y, r) => boxes.push([x - r, this.Y(y) - r, x + r, this.Y(y) + r]);
+    for (const p of Object.values((this.frame || {}).robots || {})) around(p.x, p.y, 0.9 * s);
+    const sites = (this.store.map && this.store.map.stations) || (this.store.world || {}).stations || [];
+    for (const st of sites) {
+      around(st.pose.x, st.pose.y, 0.5 * s);
+      for (const d of st.docks || []) around(d.x, d.y, 0.3 * s);
+    }
+    return boxes;
+  }
+
+  placeLabels() {
+    const layer = this.layers.labels;
+    layer.replaceChildren();
+    if (!this.bounds) return;
+    const { x0, x1, y0, y1, pad } = this.bounds;
+    const view = [x0 - pad, this.Y(y1) - pad, x1 + pad, this.Y(y0) + pad];
+    const taken = this.occupied();
+    const overlap = (a, b) => Math.max(0, Math.min(a[2], b[2]) - Math.max(a[0], b[0])) *
+                              Math.max(0, Math.min(a[3], b[3]) - Math.max(a[1], b[1]));
+    for (const spec of this.labelSpecs()) {
+      const el = svg("text", { class: `label ${spec.cls || ""}`.trim(), "data-label": spec.key,
+                               style: `font-size: ${spec.size}px${spec.colour ? `; fill: ${spec.colour}` : ""}` }, layer);
+      el.textContent = spec.text;
+      // measured at the origin when the map is shown (the box's top is -ascent); estimated while its tab is
+      // hidden (the tab places them again when shown)
+      el.setAttribute("x", 0);
+      el.setAttribute("y", 0);
+      const m = el.getBBox();
+      const w = m.width || spec.text.length * spec.size * 0.6;
+      const h = m.height || 1.2 * spec.size;
+      const ascent = m.height ? -m.y : 0.95 * spec.size;
+      const ax = spec.x, ay = this.Y(spec.y), gap = spec.r + 0.15 * spec.size;
+      const spots = {
+        right: [ax + gap, ay - h / 2], left: [ax - gap - w, ay - h / 2],
+        above: [ax - w / 2, ay - gap - h], below: [ax - w / 2, ay + gap],
+        "above-right": [ax + 0.7 * gap, ay - 0.7 * gap - h], "below-right": [ax + 0.7 * gap, ay + 0.7 * gap],
+        "above-left": [ax - 0.7 * gap - w, ay - 0.7 * gap - h], "below-left": [ax - 0.7 * gap - w, ay + 0.7 * gap],
+      };
+      const order = [...(spec.order || []), "above-right", "right", "below-right", "above-left", "left", "below-left",
+                     "above", "below"];
+      let best = null;
+      for (const name of order) {
+        let [bx, by] = spots[name];
+        // keep the label inside the map's view, whatever the spot
+        bx = Math.min(Math.max(bx, view[0]), view[2] - w);
+        by = Math.min(Math.max(by, view[1]), view[3] - h);
+        const box = [bx, by, bx + w, by + h];
+        const cost = taken.reduce((a, b) => a + overlap(box, b), 0);
+        if (!best || cost < best.cost) best = { box, cost };
+        if (cost === 0) break;
+      }
+      el.setAttribute("x", best.box[0] - (m.width ? m.x : 0));
+      el.setAttribute("y", best.box[1] + ascent);  // the baseline
+      taken.push(best.box);
     }
   }
 
@@ -240,6 +336,7 @@ export class FleetView {
   drawRobotsTable() {
     const body = document.querySelector("#robots-table tbody");
     const rows = Object.values(this.store.robots || {});
+    if (!rows.length) { body.innerHTML = `<tr class="empty"><td colspan="8" class="muted">no robot heard yet</td></tr>`; return; }
     body.innerHTML = rows.map(r => {
       const pct = r.battery ?? 0;
       const bar = r.battery === null ? "–" :
@@ -261,7 +358,8 @@ export class FleetView {
       return `<tr data-task="${esc(t.id)}" data-state="${esc(t.state)}" class="${done ? "done" : ""}">
         <td>${esc(t.id)}</td><td class="state-${esc(t.state)}">${esc(t.state)}</td><td>${esc(t.robot ?? "–")}</td>
         <td>${pt(t.start)}</td><td>${pt(t.goal)}</td>
-        <td class="dT">${fmt(t.dT_pred, 2)} / ${fmt(t.dT_actual, 2)}</td><td class="dB">${fmt(t.dB_pred, 2)} / ${fmt(t.dB_actual, 2)}</td></tr>`;
+        <td class="dT">${fmt(t.dT_pred, 2)} / ${done ? fmt(t.dT_actual, 2) : "–"}</td>
+        <td class="dB">${fmt(t.dB_pred, 2)} / ${done ? fmt(t.dB_actual, 2) : "–"}</td></tr>`;
     }).join("");
   }
 
@@ -288,7 +386,7 @@ export class FleetView {
       this.redrawLive();
     }
     if (changed.has("clock")) this.updateSlider();
-    if (changed.has("robots")) { this.drawRobotsTable(); this.redrawLive(); }
+    if (changed.has("robots")) { this.drawRobotsTable(); this.redrawLive(); this.drawPaths(); }
     if (changed.has("tasks")) { this.drawTasks(); this.drawTasksTable(); }
     if (changed.has("paths")) this.drawPaths();
     if (changed.has("help")) { this.drawHelp(); this.drawHelpTable(); }

@@ -35,8 +35,9 @@ async function twinGroups(tree) {
 }
 
 export class RobotView {
-  constructor(store, { openInStudio }) {
+  constructor(store, { openInStudio, onShow = () => {} }) {
     this.store = store;
+    this.onShow = onShow;
     this.robot = null;
     this.tree = null;       // {robot, xml, nodes}
     this.layout = null;
@@ -66,6 +67,7 @@ export class RobotView {
     this.select.value = id;
     this.fetchTree(false);
     this.drawSide();
+    this.onShow(id);
   }
 
   async fetchTree(refresh) {
