@@ -33,6 +33,7 @@ from .messages import (
     PlannedPath,
     RegistrationReply,
     RobotInfo,
+    RobotIntent,
     RobotRegistration,
     RobotState,
     StationInfo,
@@ -92,6 +93,8 @@ BT_STATUS = Topic("bt_status", BtStatus, ("robot",))
 BT_TREE = Topic("bt_tree", BtTreeRequest, ("robot",), reply=BtTree)
 BT_BLACKBOARD = Topic("bt_blackboard", BtBlackboard, ("robot",))
 PATH = Topic("path", PlannedPath, ("robot",))
+#: Pose, velocity and the next metres of path, for neighbours within a few metres (robot_agent.neighbours).
+INTENT = Topic("intent", RobotIntent, ("robot",))
 DOCK_REQUEST = Topic("dock_request", DockRequest, ("robot",), subject="station")
 TRANSFER = Topic("transfer", TaskTransfer, ("robot",), subject="robot")
 TRANSFER_ACK = Topic("transfer_ack", TransferAck, ("robot",), subject="robot")

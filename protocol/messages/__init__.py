@@ -8,6 +8,7 @@ from .auction import AuctionAnnouncement, Award, AwardAck, Bid, BidKind, Evaluat
 from .bt import BB_MAX_ENTRIES, BbValue, BtBlackboard, BtNode, BtStatus, BtTree, BtTreeRequest, NodeStatus
 from .common import SCHEMA_MAJOR, SCHEMA_MINOR, ErrorReply, Message, Point, Pose, Twist
 from .robot import (
+    INTENT_MAX_POINTS,
     PATH_MAX_POINTS,
     Collisions,
     HelpCall,
@@ -16,6 +17,7 @@ from .robot import (
     RangeScan,
     RegistrationReply,
     RobotInfo,
+    RobotIntent,
     RobotRegistration,
     RobotResume,
     RobotState,
@@ -94,6 +96,7 @@ MESSAGES: tuple[type[Message], ...] = (
     ErrorReply,
     PlannedPath,
     BtBlackboard,
+    RobotIntent,
 )
 
 __all__ = [name for name in dir() if not name.startswith("_")]

@@ -34,6 +34,9 @@ class Collisions(msgspec.Struct, kw_only=True):
     wall: Count = 0
     robot: Count = 0
     obstacle: Count = 0
+    #: ``obstacle`` split: contacts while the robot drove, and while it stood (something walked into it).
+    obstacle_moving: Count = 0
+    obstacle_stopped: Count = 0
 
 
 class RangeScan(msgspec.Struct, kw_only=True):
@@ -183,3 +186,27 @@ class PlannedPath(Message, kw_only=True):
     t: SimTime
     goal: Point | None = None
     points: Annotated[list[Metres], msgspec.Meta(max_length=2 * PATH_MAX_POINTS)] = []
+
+
+#: At most this many points of path ahead in one ``RobotIntent``.
+INTENT_MAX_POINTS = 16
+
+
+class RobotIntent(Message, kw_only=True):
+    """Where a robot is, how it moves and where it goes next, for its neighbours' avoidance (a few Hz).
+
+    ``path`` is compact, ``[x0, y0, x1, y1, ...]``: the next metres of the path it drives, from its position
+    (none: it stands). ``priority`` is its right of way at narrow passages (the task's priority; below any
+    task when it has none); between equals the lower id goes first. ``waiting``: it stands aside on purpose
+    (queued for a dock, or giving way) and moves only when it is its turn.
+    """
+
+    robot: Id
+    t: SimTime
+    pose: Pose
+    v: Finite = 0.0
+    w: Finite = 0.0
+    radius: Distance = 0.25
+    path: Annotated[list[Metres], msgspec.Meta(max_length=2 * INTENT_MAX_POINTS)] = []
+    priority: Annotated[int, msgspec.Meta(ge=-10, le=1000)] = 0
+    waiting: bool = False

@@ -36,6 +36,8 @@ class DockRequest(Message, kw_only=True):
     action: DockAction = DockAction.RESERVE
     seq: Count = 0
     t: SimTime = 0.0
+    #: The ``rseq`` of the station's last reservation this robot heard: the station re-sends until it is acked.
+    acked: Count = 0
 
 
 class DockGrant(enum.StrEnum):
@@ -57,6 +59,13 @@ class DockReservation(Message, kw_only=True):
     seq: Count = 0
     reason: str = ""
     t: SimTime = 0.0
+    #: Queued: the waiting spot to stand on (clear of the docks' approach) until a dock is granted.
+    wait_at: Point | None = None
+    #: The docks' approach: no robot drives within ``approach_m`` of a dock it does not hold.
+    approach: Annotated[list[Point], msgspec.Meta(max_length=1000)] = []
+    approach_m: Annotated[float, msgspec.Meta(ge=0, le=100)] = 0.0
+    #: Rises with every change of this robot's reservation; re-sent until the robot's ``acked`` reaches it.
+    rseq: Count = 0
 
 
 class HelpQuery(Message, kw_only=True):
