@@ -72,7 +72,10 @@ class Robot:
     joints: tuple[pymunk.Constraint, ...]
     #: Robots' own filters make range rays ignore their own shape (shared non-zero group).
     query_filter: pymunk.ShapeFilter
-    collisions: dict[str, int] = field(default_factory=lambda: {"wall": 0, "robot": 0, "obstacle": 0})
+    #: ``obstacle`` split by whether the robot itself was driving (``obstacle_moving``) or standing.
+    collisions: dict[str, int] = field(
+        default_factory=lambda: {"wall": 0, "robot": 0, "obstacle": 0, "obstacle_moving": 0, "obstacle_stopped": 0}
+    )
     dock: tuple[str, int] | None = None
     last_seq: int = -1
 

@@ -279,6 +279,8 @@ class WorldServer:
                 "collisions_wall": float(r.collisions["wall"]),
                 "collisions_robot": float(r.collisions["robot"]),
                 "collisions_obstacle": float(r.collisions["obstacle"]),
+                "collisions_obstacle_moving": float(r.collisions["obstacle_moving"]),
+                "collisions_obstacle_stopped": float(r.collisions["obstacle_stopped"]),
                 "commands": float(self.commands[r.spec.id]),
             }
         steps = world.steps

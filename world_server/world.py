@@ -45,6 +45,8 @@ _GET = pb.BodyFields.ANGLE | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY | p
 _SET = pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
 _ANYTHING = pymunk.ShapeFilter(mask=CAT_WALL | CAT_ROBOT | CAT_OBSTACLE)
 _WALL_THICKNESS = 1.0
+#: A robot driving slower than this (m/s) stands: a contact then is something walking into it.
+_STOPPED_V = 0.02
 
 
 @dataclass
@@ -74,6 +76,8 @@ class World:
         self.battery = BatteryBank(self.params.battery)
         self.scanner = Scanner(self.params.sensors)
         self.collisions = CollisionLog()
+        #: For each new contact in ``collisions.new``: whether the robot itself was driving (not standing).
+        self._contact_moving: list[bool] = []
         self._who: dict[pymunk.Shape, tuple[str, int | str]] = {s: ("obstacle", oid) for s, oid in self._obstacles()}
         self._handlers()
         docks = [(s.id, i, x, y) for s in wmap.stations for i, (x, y) in enumerate(s.docks)]
@@ -136,7 +140,10 @@ class World:
                 for mine, other in ((a, b), (b, a)):
                     who = self._who.get(mine)
                     if who is not None and who[0] == "robot":
+                        before = len(self.collisions.new)
                         self.collisions.begin(int(who[1]), kind, self._name(other))
+                        if len(self.collisions.new) > before:  # a new contact: was this robot driving?
+                            self._contact_moving.append(abs(float(self.drive.v[int(who[1])])) > _STOPPED_V)
 
             return callback
 
@@ -310,10 +317,16 @@ class World:
         for i in np.flatnonzero(empty & ~self.immobile):
             events.append(Event("battery_empty", self.robots[i].spec.id, detail="battery at 0 %: immobile"))
         self.immobile = empty.copy()
-        for index, kind, other in self.collisions.take():
+        moving, self._contact_moving = self._contact_moving, []
+        for (index, kind, other), driving in zip(self.collisions.take(), moving, strict=True):
             robot = self.robots[index]
             robot.collisions[kind] += 1
-            events.append(Event("collision", robot.spec.id, other, kind))
+            detail = kind
+            if kind == "obstacle":  # a person may walk into a robot that stopped for it: counted apart
+                split = "obstacle_moving" if driving else "obstacle_stopped"
+                robot.collisions[split] += 1
+                detail = f"obstacle ({'robot moving' if driving else 'robot stopped'})"
+            events.append(Event("collision", robot.spec.id, other, detail))
         return events
 
     def _dock(self, v: np.ndarray, w: np.ndarray, p) -> list[Event]:

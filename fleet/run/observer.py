@@ -174,6 +174,8 @@ class Observer:
             other = msg.other
             kind = "wall" if other == "wall" else ("robot" if other in self.registered else "obstacle")
             self.collisions[kind] += 1
+            if kind == "obstacle":
+                self.collisions["obstacle_stopped" if "robot stopped" in msg.detail else "obstacle_moving"] += 1
         self.event(msg.t, f"world.{msg.kind.value}", robot=msg.robot, other=msg.other, detail=msg.detail)
 
     def _metrics(self, msg: WorldMetrics, role: str, speaker: str) -> None:

@@ -15,7 +15,8 @@ from fleet.run.procs import Crash, log_tail
 from fleet.run.scenario import Scenario
 from protocol.messages import TaskState
 
-COLLISION_KINDS = ("wall", "robot", "obstacle")
+#: ``obstacle`` is split by whether the robot drove or stood (``obstacle_moving`` + ``obstacle_stopped``).
+COLLISION_KINDS = ("wall", "robot", "obstacle", "obstacle_moving", "obstacle_stopped")
 
 
 @dataclass
