@@ -51,6 +51,7 @@ from .records import Event, TaskEntry
 from .refusals import Refusals, sender_problem
 from .rounds import Announce, AuctionConfig, Changed, Publish, SendAward
 from .store import Store
+from .waiting import waiting_spots
 
 log = logging.getLogger("btfleet.station")
 
@@ -82,6 +83,7 @@ class StationServer:
         self.auction = Auctioneer(config.id, config.auction, self.store.tasks())
         self.help = HelpDesk(self.store.help_calls())
         self.docks = Docks(config.id, ring(config.pose, config.docks), self.store.docks())
+        self.docks.set_spots(waiting_spots(None, config.pose, self.docks.positions))  # the map's, once it answers
         self.area: Area | None = Area(config.bounds) if config.bounds else None
         self.node = Node(settings, config.fleet, "station", config.id)
         self.clock: Clock | None = None
@@ -294,6 +296,7 @@ class StationServer:
                 for robot in sorted(self._dock_suspects - self.auction.alive):
                     self._dock_answers(self.docks.robot_gone(robot, t))
                 self._dock_suspects = set()
+        self._dock_answers(self.docks.resend(t))  # reservations not acknowledged yet
         if t - self._status_at >= self.cfg.status_period_s:
             self._status_at = t
             for entry in self.auction.tasks.values():
@@ -383,6 +386,7 @@ class StationServer:
         site = next((s for s in grid.stations if s.id == self.cfg.id), None)
         if site is not None and site.docks and len(site.docks) >= self.docks.total:
             self.docks.positions = list(site.docks[: self.docks.total])
+        self.docks.set_spots(waiting_spots(grid, self.cfg.pose, self.docks.positions))
         log.info("map %s: tasks must lie in %s", grid.info.name, self.area.bounds)
         if self._pending:
             subs, source = self._pending
