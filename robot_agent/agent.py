@@ -45,6 +45,7 @@ from .driver import Driver, Steering
 from .executor import Executor
 from .help import HelpSignal
 from .motion import MotionLimits
+from .neighbours import IDLE_PRIORITY, WAITING_PRIORITY, IntentSender, Neighbour, Neighbours
 from .platforms import PlatformError, make_platform
 from .publishing import Publisher
 from .recharge import Recharger
@@ -155,6 +156,9 @@ class RobotAgent:
         """The skills, each with its narrow interface, and the agent's parts that apply and publish."""
         f, cid, node, cfg = self.facts, self.cid, self.node, self.cfg
         self.driver = Driver(self.planner, self.limits)
+        self.neighbours = Neighbours(self.id)
+        self.intent = IntentSender(node, self.id, cfg.radius)
+        self.driver.crowd = self._crowd
         self.steering = Steering(self.driver, f)
         self.blackboard = Blackboard()
         self.checks = Checks(f, cfg, cid, self.driver, self.blackboard)
@@ -175,7 +179,8 @@ class RobotAgent:
         self.dispatcher = Dispatcher(f, self.roster, self.skills, self.commitment, self.planner, errors,
                                      on_clock=self._on_clock, on_state=self.platform.on_state,
                                      serve_tree=self._serve_tree,
-                                     station_moved=lambda: self.checks.forget("return"))  # fmt: skip
+                                     station_moved=lambda: self.checks.forget("return"),
+                                     on_intent=self.neighbours.on_intent)  # fmt: skip
 
     def _subscribe(self) -> None:
         n, k, me = self.node, self.node.keys, self.id
@@ -194,6 +199,7 @@ class RobotAgent:
                 k.any_speaker(keys.TASK_STATUS, role="robot"),
                 k.any_speaker(keys.DOCK, subject=me),
                 k.any_speaker(keys.STATION_INFO),
+                k.any_speaker(keys.INTENT, role="robot"),
             ]
         )
         n.serve(keys.BT_TREE)
@@ -284,6 +290,9 @@ class RobotAgent:
         s.executor.timers()
         self.cmd_last = self._clamped(self.steering.cmd)
         self.platform.send_velocity(*self.cmd_last)
+        waiting = s.recharger.phase == "queued"
+        self.intent.send(f.now, self.platform.pose(), *self.cmd_last, self.driver.waypoints,
+                         WAITING_PRIORITY if waiting else self._priority(), waiting)  # fmt: skip
         self.publisher.info()
         self.publisher.plan()
         self.publisher.blackboard_changes(self.tree)
@@ -292,6 +301,16 @@ class RobotAgent:
             self._bids_trimmed = s.bidder.bids_sent
             memory.trim()  # planning and bidding leave freed arrays in the heap
         self._step_done(c)
+
+    def _priority(self) -> int:
+        """Right of way (``neighbours``): the task's priority, or below every task without one."""
+        a = self.facts.assignment
+        return a.task.header.priority if a is not None and a.task is not None else IDLE_PRIORITY
+
+    def _crowd(self, pose, t: float) -> list[tuple[Neighbour, bool]]:
+        """The neighbours near ``pose``, each with whether it has the right of way over this robot."""
+        me, mine = self.id, self._priority()
+        return [(n, n.outranks(me, mine)) for n in self.neighbours.near(pose.x, pose.y, t)]
 
     def _step_done(self, c: Clock) -> None:
         self.participant.done(c.step, lockstep=c.mode == ClockMode.LOCKSTEP)

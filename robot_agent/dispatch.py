@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 from protocol import keys
 from protocol.lockstep import Roster
-from protocol.messages import Clock, RobotState, StationInfo
+from protocol.messages import Clock, RobotIntent, RobotState, StationInfo
 from protocol.transport import Envelope, LivelinessChange
 
 from .commitment import Commitment
@@ -32,7 +32,8 @@ log = logging.getLogger("btfleet.robot")
 
 #: Who claims to speak must be who the message says it is from.
 SPEAKER_FIELD = {"bid": "robot", "ack": "robot", "transfer_ack": "robot", "announce": "auctioneer",
-                 "award": "auctioneer", "transfer": "from_robot", "dock": "station", "info": "station"}  # fmt: skip
+                 "award": "auctioneer", "transfer": "from_robot", "dock": "station", "info": "station",
+                 "intent": "robot"}  # fmt: skip
 
 
 class Dispatcher:
@@ -53,6 +54,7 @@ class Dispatcher:
         on_state: Callable[[RobotState], None],
         serve_tree: Callable[[Envelope], None],
         station_moved: Callable[[], None],
+        on_intent: Callable[[RobotIntent], None] | None = None,
     ) -> None:
         self.facts = facts
         self.roster = roster
@@ -76,6 +78,8 @@ class Dispatcher:
             keys.STATION_INFO: lambda env: self._station_info(env.msg, s.executor.lease),
             keys.BT_TREE: serve_tree,
         }
+        if on_intent is not None:  # neighbours' intents (robot_agent.neighbours)
+            self._handlers[keys.INTENT] = lambda env: on_intent(env.msg)
 
     def _task_status(self, s: Skills) -> Callable[[Envelope], None]:
         def handle(env: Envelope) -> None:

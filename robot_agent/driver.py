@@ -15,6 +15,7 @@ import dataclasses
 import itertools
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,6 +30,8 @@ from .tracks import Tracker
 log = logging.getLogger("btfleet.robot.driver")
 
 Point = tuple[float, float]
+#: Discs (x, y, radius) a path must not enter.
+KeepOut = tuple[tuple[float, float, float], ...]
 
 
 @dataclass
@@ -63,6 +66,7 @@ class Driver:
         self.max_failures = max_failures
         self.goal: Point | None = None
         self.tolerance = limits.goal_tolerance
+        self.keep_out: KeepOut = ()
         self.follower: PathFollower | None = None
         self.failures = 0
         self.replans = 0
@@ -76,6 +80,8 @@ class Driver:
         self.stepped_at = -math.inf
         #: Rises whenever the path being followed changes (a plan, a replan, a stop): what monitors watch.
         self.plan_seq = 0
+        #: The neighbours near a pose at a time, with their right of way (the agent's; None: none known).
+        self.crowd: Callable[[Pose, float], list] | None = None
 
     def on_map(self, pose: Pose, points: np.ndarray) -> np.ndarray:
         """Which scan points (robot frame) lie on the static map (within two cells of a wall or the edge)."""
@@ -101,12 +107,15 @@ class Driver:
         out[inside] = self._near_static[rows[inside], cols[inside]]
         return out
 
-    def go(self, goal: Point, tolerance: float | None = None) -> None:
-        """Drive to ``goal`` from the next step on (a no-op when already driving there)."""
+    def go(self, goal: Point, tolerance: float | None = None, keep_out: KeepOut = ()) -> None:
+        """Drive to ``goal`` from the next step on (a no-op when already driving there), planning around the
+        discs ``keep_out`` ((x, y, radius): the approach of docks this robot does not hold)."""
         tol = tolerance if tolerance is not None else self.limits.goal_tolerance
-        if self.goal is not None and math.dist(goal, self.goal) < 1e-6 and tol == self.tolerance:
+        keep_out = tuple(keep_out)
+        if (self.goal is not None and math.dist(goal, self.goal) < 1e-6 and tol == self.tolerance
+                and keep_out == self.keep_out):  # fmt: skip
             return
-        self.goal, self.tolerance, self.blocks = goal, tol, []
+        self.goal, self.tolerance, self.blocks, self.keep_out = goal, tol, [], keep_out
         if self.follower is not None:
             self.plan_seq += 1
         self.follower, self.failures, self._retry_at = None, 0, -math.inf
@@ -143,7 +152,9 @@ class Driver:
             if len(self.blocks) > 1:
                 attempts.append([self.blocks[-1][1]])
         plan = None
-        for blocks in [*attempts, []]:
+        # The keep-out discs go with every attempt but the last; a start inside one may need that last.
+        fences = [self._fences()] if self.keep_out else []
+        for blocks in [*[[*fences, *a] for a in attempts], *([fences] if fences else []), []]:
             plan = self._plan_around(start, blocks)
             if plan is not None:
                 break
@@ -158,9 +169,19 @@ class Driver:
             return False
         self.failures = 0
         limits = dataclasses.replace(self.limits, goal_tolerance=self.tolerance)
-        self.follower = PathFollower(list(plan.waypoints), limits, tracker=self.tracker)
+        self.follower = PathFollower(list(plan.waypoints), limits, tracker=self.tracker, neighbours=self.crowd)
         self.plan_seq += 1
         return True
+
+    def _fences(self) -> np.ndarray:
+        """Points filling the keep-out discs, for the planner's blocks (which have one radius)."""
+        out = []
+        for x, y, r in self.keep_out:
+            for rr in np.arange(0.0, max(r - 0.6, 0.0) + 1e-9, 0.3):  # blocked 0.6 m round each point
+                n = max(1, int(2 * math.pi * rr / 0.3))
+                a = np.arange(n) * (2 * math.pi / n)
+                out.append(np.column_stack((x + rr * np.cos(a), y + rr * np.sin(a))))
+        return np.vstack(out) if out else np.zeros((0, 2))
 
     def _plan_around(self, start: Point, blocks: list[np.ndarray]):
         """The static path read off a distance field (shared with the bids' estimates) when ``blocks``
@@ -236,9 +257,10 @@ class Steering:
         self.ctx = ctx
         self.cmd: tuple[float, float] = (0.0, 0.0)
 
-    def toward(self, goal: Point, tolerance: float | None = None) -> DriveStep:
-        """Drive to ``goal`` for one step (planning first when it is new); the command becomes ``cmd``."""
-        self.driver.go(goal, tolerance)
+    def toward(self, goal: Point, tolerance: float | None = None, keep_out: KeepOut = ()) -> DriveStep:
+        """Drive to ``goal`` for one step (planning first when it is new), around the ``keep_out`` discs;
+        the command becomes ``cmd``."""
+        self.driver.go(goal, tolerance, keep_out)
         st = self.ctx.body.state
         step = self.driver.step(st.pose, (st.velocity.v, st.velocity.w), st.scan, self.ctx.now, self.ctx.dt)
         self.cmd = (step.v, step.w)

@@ -22,6 +22,8 @@ import numpy as np
 
 from protocol.messages import Pose, RangeScan
 
+from . import crowd
+from .neighbours import Neighbour
 from .tracks import Track, Tracker
 
 
@@ -59,6 +61,11 @@ class MotionLimits:
         """How far beyond ``radius`` the planner keeps paths from walls: past ``clearance``, so a robot on
         its path is not already too close (and does not dither between escaping and going on)."""
         return self.clearance + 0.05
+
+
+def _toward(p: tuple[float, float], limits: MotionLimits) -> tuple[float, float]:
+    """The pure-pursuit wish toward ``p`` given in the robot frame."""
+    return pure_pursuit(Pose(x=0.0, y=0.0, theta=0.0), p, limits)
 
 
 def wrap(angle: float) -> float:
@@ -394,6 +401,10 @@ class PathFollower:
     _backoff_until: float | None = None
     #: The driver passes its own so tracks live on across replans.
     tracker: Tracker = field(default_factory=Tracker)
+    #: The neighbours near a pose at a time, each with whether it has the right of way (``Driver.crowd``).
+    neighbours: Callable[[Pose, float], list[tuple[Neighbour, bool]]] | None = None
+    #: This step the robot gives way to a neighbour (it waits; the stuck watch does not count it).
+    giving_way: bool = False
 
     def step(
         self,
@@ -422,19 +433,36 @@ class PathFollower:
         self.index, cx, cy = carrot(self.path, self.index, pose.x, pose.y, self.limits.lookahead)
         wish = pure_pursuit(pose, (cx, cy), self.limits)
         v, w = self.avoidance(pose, velocity, scan, t, dt, wish, on_map)
+        if self.giving_way:
+            self._progress_t = t  # waiting for a neighbour with the right of way is not being stuck
         return FollowResult(v, w)
 
     def avoidance(self, pose, velocity, scan, t, dt, wish, on_map=None) -> tuple[float, float]:
-        """Split the scan into static points and tracked movers, then pick the command (``avoid``)."""
+        """Split the scan into static points, known neighbours and tracked movers, give way to a neighbour
+        with the right of way, pick the command (``avoid``) and cut its speed to what can still stop
+        (``crowd.shield``). Nothing seen and no neighbour near: the wish as it is (the common case)."""
         rays, points = scan_hits(scan)
+        near = self.neighbours(pose, t) if self.neighbours is not None else []
+        self.giving_way = False
+        if points.shape[0] == 0 and not near and not self.tracker.tracks:
+            return wish
+        known, theirs = crowd.known_movers(pose, t, points, near, self.limits.radius)
         static = on_map(pose, points) if on_map is not None and points.shape[0] else np.zeros(len(rays), bool)
-        loose = np.flatnonzero(~static)
-        found = self.tracker.update(pose, rays[loose], points[loose], len(scan.ranges), t)
-        moving = np.zeros(len(rays), dtype=bool)
-        for cl in found:
-            moving[loose[cl.members]] = True
+        loose = np.flatnonzero(~static & ~theirs)
+        moving = theirs.copy()
+        if loose.size or self.tracker.tracks:
+            for cl in self.tracker.update(pose, rays[loose], points[loose], len(scan.ranges), t):
+                moving[loose[cl.members]] = True
         movers = movers_in_robot_frame(self.tracker.tracks, pose, t, self.limits)
-        return avoid(wish, velocity, points[~moving], self.limits, dt, movers)
+        rest = points[~moving]
+        aside = crowd.give_way(pose, self.limits.radius, known, rest) if known else None
+        if aside is not None:
+            self.giving_way = True
+            wish = (0.0, 0.0) if aside == (0.0, 0.0) else _toward(aside, self.limits)
+        every = np.vstack((movers, [k.row for k in known])) if known else movers
+        cmd = avoid(wish, velocity, rest, self.limits, dt, every)
+        lim = self.limits
+        return crowd.shield(cmd, velocity[0], rest, movers, known, lim.radius, lim.max_acc, lim.latency_s)
 
     def _track_progress(self, pose: Pose, t: float) -> None:
         # Progress means moving somewhere, not nearing the goal: a detour may lead away from it.

@@ -5,10 +5,13 @@ to negotiate (seed 3.2.1: a robot returning or docked still takes part in auctio
 only when no dock can be reached (then CallHelp says why). When the tree stops ticking it (the robot won
 a task) ``cancel`` gives the dock back.
 
-Stations answer ``DockRequest`` with ``DockReservation`` (granted with the dock's position, queued, or
-denied); the request is re-sent until an answer comes. With no station process heard (``StationInfo``),
-or none answering, the robot drives to a dock of the map's nearest station site without a reservation:
-the k-th dock for the k-th robot in id order, so robots without a station do not all head for one dock.
+Stations answer ``DockRequest`` with ``DockReservation`` (granted with the dock's position, queued with a
+waiting spot and a place in line, or denied); the request is re-sent until an answer comes, and every new
+reservation (``rseq``) is acknowledged at once (the station re-sends it until then). Queued, the robot
+drives to its waiting spot around the docks' approach and stands there until it is granted a dock. With
+no station process heard (``StationInfo``), or none answering, the robot drives to a dock of the map's
+nearest station site without a reservation: the k-th dock for the k-th robot in id order, so robots
+without a station do not all head for one dock.
 
 On docking the return leg becomes a CID row and the CID's recharge check runs (retraining on the worker
 thread when more than 20 % of its rows are new); the retrained network is swapped in on undocking,
@@ -55,6 +58,11 @@ class Recharger:
         self.phase = "idle"  # idle, reserving, queued, driving, docked
         self.station: str | None = None
         self.dock: Point | None = None
+        #: Queued: the waiting spot the station gave, and the docks' approach discs kept out of until granted.
+        self.wait_at: Point | None = None
+        self.keep_out: tuple[tuple[float, float, float], ...] = ()
+        #: The station's last reservation number heard (acknowledged with every request).
+        self.rseq = 0
         self.reserved = False
         self.seq = 0
         self.asked_at = -math.inf
@@ -84,6 +92,8 @@ class Recharger:
         if self.phase in ("reserving", "queued"):
             if ag.now - self.asked_at >= self.resend_s * (3 if self.phase == "queued" else 1):
                 self._request(DockAction.RESERVE)
+            if self.phase == "queued" and self.wait_at is not None:
+                self.steering.toward(self.wait_at, 0.25, self.keep_out)  # then stands there (arrived)
             if self.phase == "reserving" and ag.now - self.first_asked > self.answer_timeout_s:
                 log.warning("station %s does not answer dock requests; trying another", self.station)
                 self.refused.add(self.station)
@@ -104,6 +114,7 @@ class Recharger:
         if self.reserved and self.station is not None:
             self._request(DockAction.RELEASE)
         self.phase, self.reserved, self.dock, self.station, self.leg = "idle", False, None, None, None
+        self.wait_at, self.keep_out, self.rseq = None, (), 0
         self.refused.clear()
         self.steering.stop()
         if was_docked:
@@ -119,7 +130,7 @@ class Recharger:
             sid = self._nearest(here, {s: (i.pose.x, i.pose.y) for s, i in free.items()})
             if sid is None:
                 return False
-            self.station, self.phase, self.first_asked = sid, "reserving", ag.now
+            self.station, self.phase, self.first_asked, self.rseq = sid, "reserving", ag.now, 0
             self._request(DockAction.RESERVE)
             self._start_leg(here, (free[sid].pose.x, free[sid].pose.y))
             return True
@@ -153,7 +164,7 @@ class Recharger:
         ag = self.ctx
         self.seq += 1
         self.asked_at = ag.now
-        req = DockRequest(robot=ag.id, station=self.station, action=action, seq=self.seq, t=ag.now)
+        req = DockRequest(robot=ag.id, station=self.station, action=action, seq=self.seq, t=ag.now, acked=self.rseq)
         self.out.publish(keys.DOCK_REQUEST, req, subject=self.station)
 
     def _docked(self) -> None:
@@ -173,14 +184,25 @@ class Recharger:
     def on_reservation(self, msg: DockReservation) -> None:
         if msg.station != self.station or self.phase not in ("reserving", "queued", "driving"):
             return
+        if msg.rseq:
+            if msg.rseq <= self.rseq:
+                return  # a re-send of what it knows
+            self.rseq = msg.rseq
+            self._request(DockAction.RESERVE)  # the acknowledgement (stations re-send until they hear it)
         if msg.status == DockGrant.GRANTED and msg.position is not None:
-            self.reserved, self.dock = True, (msg.position.x, msg.position.y)
+            self.reserved, self.dock, self.wait_at = True, (msg.position.x, msg.position.y), None
             if self.phase != "driving":
                 log.info("dock %s of %s granted at (%.2f, %.2f)", msg.dock, msg.station, *self.dock)
             self.phase = "driving"
         elif msg.status == DockGrant.QUEUED:
             self.reserved, self.phase = True, "queued"
+            spot = (msg.wait_at.x, msg.wait_at.y) if msg.wait_at is not None else None
+            moved, self.wait_at = spot != self.wait_at, spot
+            self.keep_out = tuple((p.x, p.y, msg.approach_m) for p in msg.approach)
+            if moved and spot is not None:
+                log.info("queued at %s, place %d: waiting at (%.2f, %.2f)", msg.station, msg.queue_position,
+                         *self.wait_at)  # fmt: skip
         elif msg.status == DockGrant.DENIED:
             log.info("station %s denied a dock: %s", msg.station, msg.reason)
             self.refused.add(msg.station)
-            self.phase, self.reserved = "idle", False
+            self.phase, self.reserved, self.rseq = "idle", False, 0

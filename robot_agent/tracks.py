@@ -111,6 +111,9 @@ class Tracker:
     small_m: float = 0.9
     tracks: list[Track] = field(default_factory=list)
     _next_id: int = 0
+    #: The last scan clustered (pose and hits) and its clusters: a scan that did not change is not clustered again.
+    _seen: tuple | None = None
+    _found: list[Cluster] = field(default_factory=list)
 
     def observe(self, pose: Pose, rays: np.ndarray, points: np.ndarray, n_rays: int) -> list[Cluster]:
         """Clusters of these unmapped hits (robot frame, ray order) with centres in the world frame."""
@@ -131,7 +134,10 @@ class Tracker:
     def update(self, pose: Pose, rays: np.ndarray, points: np.ndarray, n_rays: int, t: float) -> list[Cluster]:
         """Fold this scan's unmapped hits into the tracks at simulated time ``t``; returns the clusters,
         each tagged (in ``self.tracks`` order) by ``assigned``."""
-        found = self.observe(pose, rays, points, n_rays)
+        key = (pose.x, pose.y, pose.theta, n_rays, rays.tobytes(), points.tobytes())
+        if key != self._seen:  # an unchanged scan from an unchanged pose has the clusters it had
+            self._seen, self._found = key, self.observe(pose, rays, points, n_rays)
+        found = self._found
         self.tracks = [tr for tr in self.tracks if t - tr.t <= self.keep_s]
         pairs = []
         for j, cl in enumerate(found):
