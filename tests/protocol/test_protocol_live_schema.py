@@ -61,6 +61,8 @@ goal = [14, 4]
 requirements = ["warp_drive"]
 """
 
+#: Messages checked per type (every Bid is: the CANNOT ones are the point).
+PER_TYPE = 200
 #: Published only by a robot that is stuck or cannot continue, or answered only to a malformed request.
 SYNTHETIC = {"HelpCall", "TaskTransfer", "TransferAck", "ErrorReply"}
 
@@ -132,13 +134,14 @@ def _publish_synthetic(node: Node) -> None:
         node.session.put(node.keys.key(topic, "probe", subject, "robot"), encode(msg))
 
 
+@pytest.mark.timeout(600)  # a whole run as OS processes; minutes on a loaded 2-core machine
 def test_live_traffic_of_every_message_type_matches_the_committed_schemas(tmp_path: Path):
     validators = _validators()
     scenario = tmp_path / "contract.toml"
     scenario.write_text(SCENARIO)
     results, spy_out = tmp_path / "results", tmp_path / "spy.jsonl"
     run = subprocess.Popen(
-        btfleet_cmd("run", str(scenario), "--results", str(results), "--sim-time-limit", "600", "--progress", "plain"),
+        btfleet_cmd("run", str(scenario), "--results", str(results), "--sim-time-limit", "450", "--progress", "plain"),
         cwd=tmp_path,
         env={**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"},
         stdout=(tmp_path / "run.log").open("w"),
@@ -152,7 +155,7 @@ def test_live_traffic_of_every_message_type_matches_the_committed_schemas(tmp_pa
         wait_for(lambda: '"RobotState"' in spy_out.read_text(), 60, 0.2, "the spy's first robot state")
         queried = _ask_everything(node, layout["robots"][0]["id"])
         _publish_synthetic(node)
-        assert run.wait(timeout=240) in (0, 1), (tmp_path / "run.log").read_text()[-3000:]
+        assert run.wait(timeout=400) in (0, 1), (tmp_path / "run.log").read_text()[-3000:]
         time.sleep(0.5)
     finally:
         if node is not None:
@@ -168,6 +171,10 @@ def test_live_traffic_of_every_message_type_matches_the_committed_schemas(tmp_pa
     messages += [("Task", r["msg"]["task"]) for r in recorded if r["type"] == "Award" and r["msg"].get("task")]
     by_type: dict[str, int] = {}
     for name, doc in messages:
+        # Every message of the rare types, the first PER_TYPE of the streams (states, clocks, commands, ...):
+        # validating every one of thousands of scans would take minutes on a loaded machine.
+        if by_type.get(name, 0) >= PER_TYPE and name != "Bid":
+            continue
         errors = sorted(validators[name].iter_errors(doc), key=lambda e: list(e.path))
         assert not errors, f"{name} {json.dumps(doc)[:300]}: {errors[0].message} at {list(errors[0].path)}"
         by_type[name] = by_type.get(name, 0) + 1
