@@ -134,6 +134,20 @@ class FunctionCondition(Condition):
         self.fn = fn
         self.check = partial(fn, self) if _takes_node(fn) else fn
 
+    def tick_callable(self):
+        """A closure over the function: no attribute look-up of ours when the parent calls it."""
+        check, node = self.check, self
+
+        def tick(success: int = SUCCESS, failure: int = FAILURE) -> int:
+            r = check()
+            if r is True:
+                return success
+            if r is False:
+                return failure
+            return _condition_result(node, r)
+
+        return tick
+
 
 class Flipper(Leaf):
     """The seed's Flipper: SUCCESS on the first tick, then FAILURE, SUCCESS, ... one change per tick."""
@@ -201,6 +215,10 @@ class TwinLeaf(Leaf):
     @property
     def stateful(self) -> bool:
         return self.group.impl.stateful
+
+    @property
+    def status_matters(self) -> bool:
+        return self.group.impl.status_matters
 
     def fast_tick(self, keep: bool = False):
         if keep:

@@ -51,6 +51,9 @@ class Node:
     arity: ClassVar[tuple[int, int | None]] = (0, 0)
     #: ``tick()`` keeps ``self.status`` itself, as BehaviorTree.CPP's ``executeTick`` would.
     keeps_status: ClassVar[bool] = False
+    #: The node's own logic reads its stored status when it is not RUNNING, so a parent that finishes
+    #: must really set it back to IDLE (True unless a class knows better: resetting costs a store).
+    reads_own_status: ClassVar[bool] = True
 
     def __init__(self, name: str | None = None) -> None:
         self.name = name or self.type_id or type(self).__name__
@@ -64,7 +67,6 @@ class Node:
         self.status = IDLE
         #: Pre/post-condition scripts (``scripting.conditions.NodeScripts``), when the file gives any.
         self.scripts: Any = None
-        self._wake: list[bool] = [False]
         # port name -> converted literal, or port name -> blackboard key
         self._literals: dict[str, Any] = {}
         self._refs: dict[str, str] = {}
@@ -102,6 +104,11 @@ class Node:
         """True when a parent must ``reset`` this node: its status or its halting matters."""
         return self.keeps_status or self.scripts is not None or type(self).halt is not Node.halt
 
+    @property
+    def status_matters(self) -> bool:
+        """True when this node's stored status other than RUNNING changes what it does next."""
+        return self.scripts is not None or type(self).reads_own_status
+
     def tick_callable(self) -> Callable[[], int]:
         """The cheapest callable doing this node's tick (subclasses hand over a bare function)."""
         return self.tick
@@ -118,12 +125,11 @@ class Node:
 
     def wake_up(self) -> None:
         """Ask the tree to tick again at once (BehaviorTree.CPP's ``emitWakeUpSignal``)."""
-        self._wake[0] = True
+        self.tree.wake[0] = True
 
     def compile(self, tree: Any) -> None:
         """Called once, children first, when the tree is assembled."""
         self.tree = tree
-        self._wake = tree.wake
 
     def collect(self, status: int, out: dict[int, int]) -> None:
         """Record this node (reached this tick with ``status``) and whatever it reached below."""
@@ -226,8 +232,11 @@ class Control(Node):
     def compile(self, tree: Any) -> None:
         super().compile(tree)
         keep = self.reads_child_status
-        self._ticks = tuple(child.fast_tick(keep) for child in self.children)
-        self._stateful = tuple(c for c in self.children if keep or c.stateful)
+        kids = self.children
+        self._ticks = tuple(child.fast_tick(keep) for child in kids)
+        self._stateful = tuple(c for c in kids if keep or c.stateful)
+        #: the stateful children whose stored status matters (set back to IDLE even when not RUNNING)
+        self._reset_idle = tuple(c for c in self._stateful if keep or c.status_matters)
         self._n = len(self._ticks)
         self._first = 0
         self._last = -1
@@ -256,6 +265,7 @@ class Decorator(Node):
     kind = DECORATOR
     arity = (1, 1)
     keeps_status = True
+    reads_own_status = False
     reads_child_status: ClassVar[bool] = False
 
     def compile(self, tree: Any) -> None:

@@ -74,12 +74,14 @@ class Tree:
             node.compile(self)
         self._tick = root.fast_tick()
         self._root_keeps = root.stateful
+        self._root_resets = root.stateful and root.status_matters
         self._observers: list[Observer] = []
         self._previous: dict[int, int] = {}
         self.last_snapshot: dict[int, int] = {}
         self.tick_count = 0
-        #: Passes from the root so far (a tick is one pass, plus one per wake-up): stamps what nodes record.
-        self.passes = 0
+        #: Re-ticks after a wake-up so far; with ``tick_count`` it names the pass a node records things in.
+        self.wake_passes = 0
+        self.collect_stamp: tuple[int, int] = (-1, 0)
         self.status = IDLE
         self._next_due: float | None = None
         self._passes: tuple[int, dict[int, int]] | None = None
@@ -104,22 +106,26 @@ class Tree:
     # ---- ticking -------------------------------------------------------------------------------------
     def tick(self) -> int:
         """Tick the root's child (BehaviorTree.CPP's ``tickOnce``); returns its status."""
-        self.passes += 1
         s = self._tick()
-        if s == RUNNING and self.wake[0]:
-            s = self._woken()
-        if s != SUCCESS and s != FAILURE and (s != RUNNING or s is True):
-            if s != SKIPPED:
-                raise TickError(
-                    f"the root {self.root.name!r} returned {s!r}; a node must return RUNNING, SUCCESS or FAILURE"
-                )
-        elif s != RUNNING and self._root_keeps:
-            self.root.status = IDLE
+        if s == SUCCESS or s == FAILURE:  # noqa: SIM109 (the common case first, and no tuple to build)
+            if self._root_resets:
+                self.root.status = IDLE
+        elif s == RUNNING and s is not True:
+            if self.wake[0]:
+                s = self._woken()
+                if s != RUNNING and s != SKIPPED and self._root_resets:
+                    self.root.status = IDLE
+        elif s != SKIPPED:
+            raise TickError(f"the root {self.root.name!r} returned {s!r}; a node must return a status")
         self.tick_count += 1
         self.status = s
         if self._observers:
             self._notify()
         return s
+
+    def pass_stamp(self) -> tuple[int, int]:
+        """During a tick, the name of the pass from the root being run (what ``collect_stamp`` matches)."""
+        return (self.tick_count, self.wake_passes)
 
     def _woken(self) -> int:
         """Tick again while RUNNING and woken up (the signal is consumed each time it is looked at)."""
@@ -131,8 +137,9 @@ class Tree:
             if s != RUNNING or not wake[0]:
                 return s
             wake[0] = False
+            self.collect_stamp = (self.tick_count, self.wake_passes)
             self.root.collect(s, passes)
-            self.passes += 1
+            self.wake_passes += 1
             s = tick()
         if s == RUNNING and wake[0]:
             self.wakeup_limit_hits += 1  # the signal stays set: the next tick goes on where this one stopped
@@ -140,11 +147,10 @@ class Tree:
 
     def tick_exactly_once(self) -> int:
         """One tick of the root, never again at once (BehaviorTree.CPP's ``tickExactlyOnce``)."""
-        self.passes += 1
         s = self._tick()
         if (s != SUCCESS and s != FAILURE and s != RUNNING and s != SKIPPED) or s is True:
             raise TickError(f"the root {self.root.name!r} returned {s!r}; a node must return a status")
-        if s != RUNNING and s != SKIPPED and self._root_keeps:
+        if s != RUNNING and s != SKIPPED and self._root_resets:
             self.root.status = IDLE
         self.tick_count += 1
         self.status = s
@@ -155,7 +161,6 @@ class Tree:
     def execute_root(self) -> int:
         """One pass of the root as a parent would tick it (BehaviorTree.CPP's ``root.executeTick()``):
         no wake-up re-ticks and no reset of the root when it finishes."""
-        self.passes += 1
         s = self._tick()
         self.tick_count += 1
         self.status = s
@@ -200,6 +205,7 @@ class Tree:
         if self.tick_count:
             if self._passes is not None and self._passes[0] == self.tick_count:
                 out.update(self._passes[1])
+            self.collect_stamp = (self.tick_count - 1, self.wake_passes)
             self.root.collect(self.status, out)
         return out
 

@@ -21,6 +21,7 @@ All children skipped: the node returns SKIPPED (and, as in BehaviorTree.CPP, kee
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 
 from ..node import Control, bad_status
 from ..status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS
@@ -35,7 +36,7 @@ def chain_ticks(passing: int, deciding: int) -> tuple[Callable, Callable, Callab
 
     def tick(self) -> int:
         """Resume where the last tick stopped (a RUNNING child, or the deciding one with ``keep_index``)."""
-        if self.status == IDLE:
+        if self._skipped and self.status == IDLE:
             self._skipped = 0
         start = self._idx
         for k, t in enumerate(self._ticks if start == 0 else self._ticks[start:], start):
@@ -66,46 +67,71 @@ def chain_ticks(passing: int, deciding: int) -> tuple[Callable, Callable, Callab
         raise bad_status(self.children[k], s)
 
     def tick_reactive(self) -> int:
-        """Start at the first child; a RUNNING child halts every other child."""
-        skipped = 0
-        for k, t in enumerate(self._ticks):
+        """Start at the first child; a RUNNING child halts every other child.
+
+        Only the children after the one that stopped the loop can be RUNNING (the others returned this
+        tick, and a skipped one is halted at once), so only those are checked; the others whose stored
+        status matters are set back to IDLE. A skipped child leaves this loop for ``after_skip``.
+        """
+        for t in self._ticks:
             s = t()
             if s != passing:
-                if s == SKIPPED:
-                    skipped += 1
-                    self._skip(k)
-                    self.halt_child(k)  # so that it can be skipped again
-                    continue
                 break
         else:
-            self._last = self._n - 1
-            for c in self._stateful:
-                if c.status == RUNNING:
-                    c.halt_node()
-                c.status = IDLE
-            if skipped == self._n:
-                self.status = RUNNING
-                return SKIPPED
+            self._stop = t
+            if self._reset_idle:
+                for c in self._reset_idle:
+                    c.status = IDLE
             self.status = passing
             return passing
-        self._last = k
-        if s == RUNNING and s is not True:
-            running = self.children[k]
-            for c in self._stateful:
-                if c is not running:
+        self._stop = t
+        if s == deciding:
+            resets = self._on_deciding[t]
+        elif s == RUNNING and s is not True:
+            resets = self._on_running[t]
+        elif s == SKIPPED:
+            return after_skip(self, t)
+        else:
+            raise bad_status(self.children[self._ticks.index(t)], s)
+        self.status = s
+        for c in resets:
+            if c.status == RUNNING:
+                c.halt_node()
+            c.status = IDLE
+        return s
+
+    def after_skip(self, t) -> int:
+        """The rest of a reactive tick once a child was skipped: halt it, go on with the next children."""
+        ticks = self._ticks
+        first = ticks.index(t)
+        skipped = 0
+        for k in range(first, self._n):
+            s = SKIPPED if k == first else ticks[k]()
+            self._stop = ticks[k]
+            if s == SKIPPED:
+                skipped += 1
+                self._skip(k)
+                self.halt_child(k)  # so that it can be skipped again
+            elif s != passing:
+                if s == deciding:
+                    resets = self._on_deciding[ticks[k]]
+                elif s == RUNNING and s is not True:
+                    resets = self._on_running[ticks[k]]
+                else:
+                    raise bad_status(self.children[k], s)
+                self.status = s
+                for c in resets:
                     if c.status == RUNNING:
                         c.halt_node()
                     c.status = IDLE
+                return s
+        for c in self._reset_idle:
+            c.status = IDLE
+        if first == 0 and skipped == self._n:
             self.status = RUNNING
-            return RUNNING
-        if s == deciding:
-            for c in self._stateful:
-                if c.status == RUNNING:
-                    c.halt_node()
-                c.status = IDLE
-            self.status = s
-            return s
-        raise bad_status(self.children[k], s)
+            return SKIPPED
+        self.status = passing
+        return passing
 
     def tick_interruptible(self) -> int:
         """Like ``tick``, but return RUNNING (and wake the tree) after a child that passed at its first tick."""
@@ -162,21 +188,45 @@ class Chain(Control):
     reactive = False
     interruptible = False
     keep_index = False
+    _tail = -1  # the interruptible form: what the last child ticked returned, when it is not the node's
     _tick_memory, _tick_reactive, _tick_interruptible = chain_ticks(SUCCESS, FAILURE)
 
     def __init_subclass__(cls, **kwargs) -> None:
         super().__init_subclass__(**kwargs)
         cls._tick_memory, cls._tick_reactive, cls._tick_interruptible = chain_ticks(cls.passing, cls.deciding)
         cls.reads_child_status = cls.interruptible
+        cls.reads_own_status = not cls.reactive  # the memory forms reset their skip count when IDLE
 
     def __init__(self, name: str | None = None) -> None:
         super().__init__(name)
-        self._keep = self.keep_index
         self._idx = 0  # where the next tick starts (always 0 when reactive)
         self._skipped = 0  # children skipped since the node started (BehaviorTree.CPP's skipped_count_)
-        self._skips: list[int] = []  # children skipped in pass ``_skips_at`` of the tree, for the snapshot
-        self._skips_at = -1
-        self._tail = -1
+        self._skips: tuple[int, list[int]] | None = None  # (tree pass, children skipped then), for snapshots
+
+    def compile(self, tree) -> None:
+        super().compile(tree)
+        if self.reactive:
+            # the reactive loop finds a child's position with index(): make every callable distinct
+            # (AlwaysSuccess children share one function, and so do leaves registered with one function)
+            seen: set[int] = set()
+            ticks = []
+            for t in self._ticks:
+                ticks.append(partial(t) if id(t) in seen else t)
+                seen.add(id(ticks[-1]))
+            self._ticks = tuple(ticks)
+            # which children to reset when child k runs or decides: the ones after k may be RUNNING (halt
+            # them), the ones before it returned this tick (set back to IDLE if their status matters)
+            kids, stateful, idle = self.children, set(map(id, self._stateful)), set(map(id, self._reset_idle))
+            n = len(kids)
+            above = [tuple(c for c in kids[k + 1 :] if id(c) in stateful) for k in range(n)]
+            # keyed by the child's callable: the loop knows which callable stopped it, not its index
+            self._on_running = {
+                self._ticks[k]: tuple(c for c in kids[:k] if id(c) in idle) + above[k] for k in range(n)
+            }
+            self._on_deciding = {
+                self._ticks[k]: tuple(c for c in kids[: k + 1] if id(c) in idle) + above[k] for k in range(n)
+            }
+            self._stop = self._ticks[-1]
 
     def tick_callable(self):
         if self.reactive:
@@ -189,11 +239,10 @@ class Chain(Control):
     def _skip(self, k: int) -> None:
         """Count a skipped child, and remember it (with the tree's pass number) for the snapshot."""
         self._skipped += 1
-        stamp = self.tree.passes if self.tree is not None else 0
-        if self._skips_at != stamp:
-            self._skips_at = stamp
-            self._skips = []
-        self._skips.append(k)
+        stamp = self.tree.pass_stamp() if self.tree is not None else None
+        if self._skips is None or self._skips[0] != stamp:
+            self._skips = (stamp, [])
+        self._skips[1].append(k)
 
     def _all_skipped(self, passing: int) -> int:
         """The end of a tick in which some children were skipped: SKIPPED when all of them were."""
@@ -203,7 +252,7 @@ class Chain(Control):
         return SKIPPED if all_skipped else passing
 
     def _decide(self, k: int, s: int) -> int:
-        if self._keep:
+        if self.keep_index:
             self._idx = k
             for i in range(k, self._n):
                 self.halt_child(i)
@@ -214,23 +263,29 @@ class Chain(Control):
         return s
 
     def halt(self) -> None:
-        if not self._keep:
+        if not self.keep_index:
             self._idx = 0
         self._skipped = 0
         super().halt()
 
     def collect(self, status: int, out: dict[int, int]) -> None:
         out[self.id] = status
-        kids = self.children
-        skips = self._skips if self.tree is not None and self._skips_at == self.tree.passes else ()
-        first, last = self._first if not self.reactive else 0, self._last
-        for k in range(first, last + 1):
-            if skips and k in skips:
-                kids[k].collect(SKIPPED, out)
-            elif k < last:
-                kids[k].collect(self.passing, out)
-            else:
-                kids[k].collect(self._tail if self._tail >= 0 else status, out)
+        kids, passing = self.children, self.passing
+        if self.reactive:
+            first, last = 0, self._ticks.index(self._stop)
+        else:
+            first, last = self._first, self._last
+        recorded = self._skips
+        if recorded is not None and self.tree is not None and recorded[0] == self.tree.collect_stamp:
+            skips = recorded[1]
+            for k in range(first, last + 1):
+                tail = self._tail if self._tail >= 0 else status
+                kids[k].collect(SKIPPED if k in skips else passing if k < last else tail, out)
+            return
+        for k in range(first, last):
+            kids[k].collect(passing, out)
+        if last >= first:
+            kids[last].collect(self._tail if self._tail >= 0 else status, out)
 
 
 class Recording(Control):

@@ -13,6 +13,7 @@ from ._common import Recording
 
 
 class IfThenElse(Recording):
+    reads_own_status = False
     type_id = "IfThenElse"
     arity = (2, 3)
 
@@ -52,6 +53,7 @@ class IfThenElse(Recording):
 
 
 class WhileDoElse(Recording):
+    reads_own_status = False
     type_id = "WhileDoElse"
     arity = (2, 3)
 

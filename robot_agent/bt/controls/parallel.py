@@ -27,6 +27,7 @@ def _threshold(value: int, n: int) -> int:
 
 
 class Parallel(Recording):
+    reads_own_status = False
     type_id = "Parallel"
     ports = (
         input_port("success_count", int, -1, "children that must succeed (-1: all)"),
@@ -88,6 +89,7 @@ class Parallel(Recording):
 
 
 class ParallelAll(Recording):
+    reads_own_status = False
     type_id = "ParallelAll"
     ports = (input_port("max_failures", int, 1, "failed children that make the node fail (-1: all)"),)
 

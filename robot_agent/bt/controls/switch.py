@@ -31,6 +31,7 @@ def same_case(variable: str, value: str, enums: dict[str, int]) -> bool:
 
 
 class _Switch(Recording):
+    reads_own_status = False
     cases = 0
 
     def __init__(self, name: str | None = None) -> None:

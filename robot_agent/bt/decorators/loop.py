@@ -18,6 +18,7 @@ from ..status import COMPLETED, FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, node_s
 
 
 class _LoopNode(Decorator):
+    reads_own_status = True
     item_type: Any = str
 
     def __init__(self, name: str | None = None) -> None:

@@ -11,6 +11,7 @@ from ..status import COMPLETED, IDLE, RUNNING, SKIPPED
 
 
 class SubTree(Decorator):
+    reads_own_status = True
     kind = SUBTREE
     type_id = "SubTree"
 
