@@ -1,4 +1,5 @@
-"""``btfleet bt ...``: validate, render and simulate BehaviorTree.CPP v4 tree files."""
+"""``btfleet bt ...``: validate, render, simulate and convert BehaviorTree.CPP tree files (version 4; version 3
+files load with a warning, and ``convert`` writes them as version 4)."""
 
 from __future__ import annotations
 
@@ -17,14 +18,24 @@ def _fail(message: str) -> typer.Exit:
     return typer.Exit(1)
 
 
+def _load(path: Path):
+    """The file as a ``Document`` (problems kept in it); its warnings go to stderr."""
+    from robot_agent.bt.xml_io import load
+
+    doc = load(path, strict=False)
+    for warning in doc.warnings:
+        typer.echo(f"warning: {warning}", err=True)
+    return doc
+
+
 @app.command("validate")
 def validate(files: Annotated[list[Path], typer.Argument(help="Tree files to check.")]) -> None:
     """Check tree files; exit 0, or 1 listing every error as FILE:LINE: message."""
-    from robot_agent.bt.xml_io import check, load
+    from robot_agent.bt.xml_io import check
 
     bad = 0
     for path in files:
-        problems = check(load(path, strict=False))
+        problems = check(_load(path))
         for problem in problems:
             typer.echo(str(problem), err=True)
         if problems:
@@ -38,10 +49,9 @@ def validate(files: Annotated[list[Path], typer.Argument(help="Tree files to che
 def _tree_for_drawing(path: Path):
     from robot_agent.bt.builder import build, stub_leaves
     from robot_agent.bt.errors import TreeFileError
-    from robot_agent.bt.xml_io import load
 
     try:
-        return build(load(path, strict=False), leaf_factory=stub_leaves)
+        return build(_load(path), leaf_factory=stub_leaves)
     except TreeFileError as exc:
         for problem in exc.problems:
             typer.echo(str(problem), err=True)
@@ -109,16 +119,13 @@ def simulate(
     """The seed's debug mode: tick the tree with scripted leaf statuses and show every tick."""
     from robot_agent.bt.errors import TreeFileError
     from robot_agent.bt.simulate import Script, ScriptError, Simulator
-    from robot_agent.bt.status import parse_status
-    from robot_agent.bt.xml_io import load
+    from robot_agent.bt.status import IDLE, SKIPPED, parse_status
 
     try:
         default = parse_status(default_leaf) if default_leaf is not None else None
-        if default is not None and default == 0:
-            raise ValueError("idle is not a leaf status: use success, failure or running")
-        sim = Simulator(
-            load(file, strict=False), Script.load(script) if script else None, interval_ms=interval, default=default
-        )
+        if default in (IDLE, SKIPPED):
+            raise ValueError(f"{default_leaf} is not a leaf status: use success, failure or running")
+        sim = Simulator(_load(file), Script.load(script) if script else None, interval_ms=interval, default=default)
     except TreeFileError as exc:
         for problem in exc.problems:
             typer.echo(str(problem), err=True)
@@ -143,3 +150,27 @@ def simulate(
             snap = sim.tree.snapshot()
             console.print(to_rich(sim.tree, snap, title=f"∅ tick {report.tick}: {NAMES[report.root]}"))
     sys.stdout.write(json.dumps(sim.summary(ticks)) + "\n")
+
+
+@app.command("convert")
+def convert(
+    file: Annotated[Path, typer.Argument(help="A BehaviorTree.CPP version 3 (or 4) tree file.")],
+    out: Annotated[Path, typer.Option("-o", "--out", help="The version 4 file to write.")],
+) -> None:
+    """Write a version 3 file as BehaviorTree.CPP version 4, with the renames BehaviorTree.CPP's converter
+    applies (SequenceStar, SubTree and SubTreePlus and their ports); includes are written inline."""
+    from robot_agent.bt.xml_io import dumps
+
+    if not file.is_file():
+        raise _fail(f"{file}: no such file")
+    doc = _load(file)
+    fatal = [p for p in doc.problems if "malformed XML" in p.message or "top element" in p.message]
+    if fatal or not doc.trees:
+        for problem in fatal or doc.problems:
+            typer.echo(str(problem), err=True)
+        raise typer.Exit(1)
+    try:
+        out.write_text(dumps(doc), encoding="utf-8")
+    except OSError as exc:
+        raise _fail(f"cannot write {out}: {exc.strerror or exc}") from None
+    typer.echo(f"wrote {out}")

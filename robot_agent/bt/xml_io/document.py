@@ -49,6 +49,8 @@ class Document:
     models: dict[str, NodeModel] = field(default_factory=dict)
     file: str = "<string>"
     problems: list[Problem] = field(default_factory=list)
+    #: Things worth saying that do not stop the file from loading (a version 3 file converted on load).
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def main_tree(self) -> str | None:

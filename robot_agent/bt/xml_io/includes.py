@@ -10,6 +10,7 @@ import os
 from pathlib import Path
 
 from ..errors import Problem, TreeFileError
+from .convert import convert_v3, is_v3
 from .document import Document, TreeDef
 from .parse import Elem, parse_xml, read_models, read_node
 
@@ -68,9 +69,12 @@ def _read_root(doc: Document, root: Elem, file: str, base: Path, stack: list[Pat
     if root.tag != "root":
         problems.append(Problem(file, root.line, f"the top element must be <root>, not <{root.tag}>"))
         return
+    if is_v3(root):
+        doc.warnings.append(f"{file}:{root.line}: a BehaviorTree.CPP version 3 file, converted to version 4 on load")
+        doc.warnings.extend(convert_v3(root, file))
     fmt = root.attrs.get("BTCPP_format")
     if fmt is not None and fmt.strip() != "4":
-        problems.append(Problem(file, root.line, f"BTCPP_format {fmt!r} is not supported: only version 4"))
+        problems.append(Problem(file, root.line, f"BTCPP_format {fmt!r} is not supported: use version 4 (or 3)"))
     if file == doc.file and "main_tree_to_execute" in root.attrs:
         doc.main = root.attrs["main_tree_to_execute"]
     unnamed = 0
