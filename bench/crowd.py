@@ -16,7 +16,8 @@ the help calls. ``--peer REV`` runs every scenario a second time from the tree o
 this tree's makespan over the peer's. ``--smoke``: the corridor with 2 robots for 60 simulated seconds (a
 check that it runs, seconds). Usage:
 
-    python bench/crowd.py [--scenarios fifty,doorway,corridor,warehouse] [--seeds 1] [--peer REV] [--smoke]
+    python bench/crowd.py [--scenarios fifty,doorway,corridor,warehouse] [--seeds 1] [--peer REV] [--keep DIR]
+        [--smoke]
 
 The last line is JSON.
 """
@@ -151,6 +152,7 @@ def main() -> None:
     ap.add_argument("--seeds", default="1", help="comma-separated random seeds")
     ap.add_argument("--peer", default=None, help="git revision to run the same scenarios from, for comparison")
     ap.add_argument("--smoke", action="store_true", help="the corridor, 2 robots, 60 simulated seconds")
+    ap.add_argument("--keep", default=None, help="keep every run's results (logs, events) under this directory")
     args = ap.parse_args()
     names = ["corridor"] if args.smoke else [n for n in args.scenarios.split(",") if n]
     if "warehouse" in names and not WAREHOUSE.exists():
@@ -162,7 +164,8 @@ def main() -> None:
         raise SystemExit(f"crowd.py: --seeds {args.seeds!r}: comma-separated integers") from None
     results = []
     with tempfile.TemporaryDirectory(prefix="crowd-") as tmp:
-        work = Path(tmp)
+        work = Path(args.keep) if args.keep else Path(tmp)
+        work.mkdir(parents=True, exist_ok=True)
         peer_tree = export(args.peer, work) if args.peer else None
         for name in names:
             for seed in seeds:

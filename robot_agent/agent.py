@@ -290,9 +290,10 @@ class RobotAgent:
         s.executor.timers()
         self.cmd_last = self._clamped(self.steering.cmd)
         self.platform.send_velocity(*self.cmd_last)
-        waiting = s.recharger.phase == "queued"
-        self.intent.send(f.now, self.platform.pose(), *self.cmd_last, self.driver.waypoints,
-                         WAITING_PRIORITY if waiting else self._priority(), waiting)  # fmt: skip
+        queued = s.recharger.phase == "queued"
+        rank = WAITING_PRIORITY if queued else self._priority()
+        self.intent.send(f.now, self.platform.pose(), *self.cmd_last, self.driver.waypoints, rank,
+                         queued or self.driver.giving_way)  # fmt: skip
         self.publisher.info()
         self.publisher.plan()
         self.publisher.blackboard_changes(self.tree)

@@ -65,33 +65,50 @@ def known_movers(pose: Pose, t: float, points: np.ndarray, near: list[tuple[Neig
     return out, mine
 
 
-def give_way(pose: Pose, radius: float, known: list[Known], static: np.ndarray, *, reach_m: float = 2.5,
-             margin_m: float = 0.2) -> tuple[float, float] | None:  # fmt: skip
-    """Where to wait for a higher-ranked neighbour about to pass (robot frame; (0, 0): here), or None.
+def give_way(pose: Pose, radius: float, known: list[Known], static: np.ndarray, v_now: float = 0.0, *,
+             reach_m: float = 3.5, margin_m: float = 0.2) -> tuple[tuple[float, float], str] | None:  # fmt: skip
+    """Where to wait for a higher-ranked neighbour about to pass (robot frame; (0, 0): here) and who it is,
+    or None.
 
-    Only a neighbour that drives, is within ``reach_m`` and whose announced path passes within both radii
-    and ``margin_m`` of this robot counts. Standing on that path, the robot moves to the nearest point
-    beside it (0.6 to 1.6 m away, clear of the path, of static points and of other neighbours); next to
-    it, it stands. With no such point it backs away from the neighbour.
+    Only a neighbour whose announced way leads towards this robot (not one behind it going the same way;
+    it may stand for the moment, held up by this very robot), is within
+    ``reach_m`` and whose announced path passes within both radii and ``margin_m`` of it counts, and only
+    where the way between them is too narrow for the two to pass each other (``_narrow``: a doorway, a
+    gap between parked robots; in a wider corridor both keep right instead). Standing on
+    that path, the robot moves to the nearest point beside it (0.6 to 1.6 m away, its own right side first,
+    clear of the path, of static points and of other neighbours); next to it, it stands. With no such point
+    it backs away from the neighbour.
     """
     for k in known:
         n = k.neighbour
-        if not k.first or n.waiting or n.v <= 0.05 or math.hypot(k.row[0], k.row[1]) > reach_m:
-            continue
-        path = _robot_frame(pose, [(n.x, n.y), *n.path])
+        kx, ky = k.row[:2]
+        if not k.first or n.waiting or not n.path or math.hypot(kx, ky) > reach_m:
+            continue  # it does not want to go anywhere (it may stand only because this robot is in its way)
+        path = [(kx, ky), *_robot_frame(pose, n.path)]
+        hx, hy = _heading(path)
+        if -(kx * hx + ky * hy) <= 0.0 or (v_now > 0.1 and hx > 0.0):
+            continue  # its way does not lead at this robot, or it goes this robot's way
         clear = radius + n.radius + margin_m
-        if _distance_to_path((0.0, 0.0), path) > clear:
-            continue
-        if _distance_to_path((0.0, 0.0), path) > radius + n.radius:
-            return 0.0, 0.0  # beside its way: stand still and let it pass
-        return _aside(path, clear, radius, known, static) or (-0.6 * k.row[0], -0.6 * k.row[1])
+        off = _distance_to_path((0.0, 0.0), path)
+        if off > clear or not _narrow(kx, ky, static, 2 * (radius + n.radius) + 2 * margin_m):
+            continue  # out of its way, or room to pass each other (both keep right: ``keep_right``)
+        if off > radius + n.radius:
+            return (0.0, 0.0), n.robot  # beside its way: stand still and let it pass
+        spot = _aside(path, clear, radius, known, static)
+        return spot or (-0.6 * kx / max(math.hypot(kx, ky), 1e-9), -0.6 * ky / max(math.hypot(kx, ky), 1e-9)), n.robot
     return None
+
+
+#: Directions to look for a spot beside a neighbour's way, the robot's own right first (a fixed convention,
+#: so two robots giving way to each other's neighbours do not pick the same side by chance).
+_SIDES = sorted(
+    (i * math.pi / 8 for i in range(16)), key=lambda a: (abs(math.remainder(a + math.pi / 2, 2 * math.pi)), a)
+)
 
 
 def _aside(path, clear: float, radius: float, known: list[Known], static: np.ndarray) -> tuple[float, float] | None:
     for dist in (0.6, 0.9, 1.2, 1.6):
-        for i in range(16):
-            a = i * math.pi / 8
+        for a in _SIDES:
             p = (dist * math.cos(a), dist * math.sin(a))
             if _distance_to_path(p, path) < clear + 0.05:
                 continue
@@ -101,6 +118,51 @@ def _aside(path, clear: float, radius: float, known: list[Known], static: np.nda
                 continue
             return p
     return None
+
+
+def _heading(path: list[tuple[float, float]]) -> tuple[float, float]:
+    """The unit direction of a path's first segment longer than 5 cm ((0, 0) if none)."""
+    for a, b in itertools.pairwise(path):
+        d = math.dist(a, b)
+        if d > 0.05:
+            return (b[0] - a[0]) / d, (b[1] - a[1]) / d
+    return 0.0, 0.0
+
+
+def _narrow(kx: float, ky: float, static: np.ndarray, need_m: float) -> bool:
+    """Whether the way from this robot to a neighbour at (kx, ky) (robot frame) is narrower than ``need_m``
+    somewhere: at points every 0.3 m along it, the free width across it between the static points nearest
+    on either side (a side with none is open)."""
+    dist = math.hypot(kx, ky)
+    if static.shape[0] == 0 or dist < 1e-6:
+        return False
+    dx, dy = kx / dist, ky / dist
+    along = static[:, 0] * dx + static[:, 1] * dy
+    across = -static[:, 0] * dy + static[:, 1] * dx
+    for c in np.arange(0.0, dist + 1e-9, 0.3):
+        near = np.abs(along - c) < 0.3
+        left, right = across[near & (across > 0)], -across[near & (across < 0)]
+        if left.size and right.size and float(left.min() + right.min()) < need_m:
+            return True
+    return False
+
+
+def keep_right(known: list[Known], static: np.ndarray, *, ahead_m: float = 3.0, lateral_m: float = 1.0,
+               shift_m: float = 0.3, room_m: float = 0.6) -> float:  # fmt: skip
+    """How far to the right to steer (metres; 0: not at all) for neighbours coming the other way: each robot
+    keeps to its right, so two that meet head-on pass left side to left side instead of both swerving the
+    same way. Only a neighbour ahead within ``ahead_m``, at most ``lateral_m`` to either side and heading
+    against this robot counts, and only where nothing static lies within ``room_m`` to the right over the
+    next 2 m (in a doorway the shift would only push the robot into the frame)."""
+    if static.shape[0]:
+        x, y = static[:, 0], static[:, 1]
+        if bool(((x > -0.3) & (x < 2.0) & (y < 0.0) & (y > -room_m)).any()):
+            return 0.0
+    for k in known:
+        kx, ky, kvx, _ = k.row[:4]
+        if 0.0 < kx < ahead_m and abs(ky) < lateral_m and kvx < -0.05:
+            return shift_m
+    return 0.0
 
 
 def _robot_frame(pose: Pose, pts: list[tuple[float, float]]) -> list[tuple[float, float]]:

@@ -125,6 +125,11 @@ class Driver:
             self.plan_seq += 1
         self.goal, self.follower, self.underway = None, None, False
 
+    @property
+    def giving_way(self) -> bool:
+        """This step the follower waits for a neighbour with the right of way (``RobotIntent.waiting``)."""
+        return self.follower is not None and self.follower.giving_way
+
     def waypoints(self) -> list[Point]:
         """The path being followed now, from where it was planned to the goal ([] when none)."""
         return list(self.follower.path) if self.follower is not None else []

@@ -14,6 +14,7 @@ Everything here is pure computation on the robot's pose, scan and simulated time
 from __future__ import annotations
 
 import functools
+import logging
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -25,6 +26,12 @@ from protocol.messages import Pose, RangeScan
 from . import crowd
 from .neighbours import Neighbour
 from .tracks import Track, Tracker
+
+log = logging.getLogger("btfleet.robot.motion")
+
+#: The longest a robot gives way to one neighbour before it goes on regardless (then the neighbour
+#: or itself is stuck, and the stuck watch's back-off and replan take over).
+YIELD_MAX_S = 8.0
 
 
 @dataclass(frozen=True)
@@ -405,6 +412,12 @@ class PathFollower:
     neighbours: Callable[[Pose, float], list[tuple[Neighbour, bool]]] | None = None
     #: This step the robot gives way to a neighbour (it waits; the stuck watch does not count it).
     giving_way: bool = False
+    #: Whom it gives way to and since when; neighbours it gave way to for ``YIELD_MAX_S`` are not given way
+    #: to again until the time noted (one of the two must be stuck: the stuck watch and the replan take over).
+    _yield: tuple[str, float] | None = None
+    _no_yield: dict[str, float] = field(default_factory=dict)
+    #: This step's carrot (world frame), which keeping right shifts.
+    _carrot: tuple[float, float] | None = None
 
     def step(
         self,
@@ -431,6 +444,7 @@ class PathFollower:
             self._backoff_until = t + self.limits.backoff_s
             return FollowResult(-0.1, 0.0)
         self.index, cx, cy = carrot(self.path, self.index, pose.x, pose.y, self.limits.lookahead)
+        self._carrot = (cx, cy)
         wish = pure_pursuit(pose, (cx, cy), self.limits)
         v, w = self.avoidance(pose, velocity, scan, t, dt, wish, on_map)
         if self.giving_way:
@@ -455,14 +469,38 @@ class PathFollower:
                 moving[loose[cl.members]] = True
         movers = movers_in_robot_frame(self.tracker.tracks, pose, t, self.limits)
         rest = points[~moving]
-        aside = crowd.give_way(pose, self.limits.radius, known, rest) if known else None
+        aside = self._give_way(pose, t, known, rest, velocity[0]) if known else None
         if aside is not None:
             self.giving_way = True
             wish = (0.0, 0.0) if aside == (0.0, 0.0) else _toward(aside, self.limits)
+        elif known and self._carrot is not None and (shift := crowd.keep_right(known, rest)):
+            cx, cy = self._carrot
+            wish = pure_pursuit(
+                pose, (cx + shift * math.sin(pose.theta), cy - shift * math.cos(pose.theta)), self.limits
+            )
         every = np.vstack((movers, [k.row for k in known])) if known else movers
         cmd = avoid(wish, velocity, rest, self.limits, dt, every)
         lim = self.limits
         return crowd.shield(cmd, velocity[0], rest, movers, known, lim.radius, lim.max_acc, lim.latency_s)
+
+    def _give_way(
+        self, pose: Pose, t: float, known: list, rest: np.ndarray, v_now: float
+    ) -> tuple[float, float] | None:
+        """Where to wait for a neighbour with the right of way (``crowd.give_way``), for ``YIELD_MAX_S`` at most."""
+        known = [k for k in known if self._no_yield.get(k.neighbour.robot, -math.inf) <= t]
+        found = crowd.give_way(pose, self.limits.radius, known, rest, v_now) if known else None
+        if found is None:
+            self._yield = None
+            return None
+        target, robot = found
+        if self._yield is None or self._yield[0] != robot:
+            self._yield = (robot, t)
+            log.info("giving way to %s at (%.2f, %.2f)", robot, pose.x, pose.y)
+        elif t - self._yield[1] > YIELD_MAX_S:
+            log.info("gave way to %s for %.0f s: going on", robot, YIELD_MAX_S)
+            self._no_yield[robot], self._yield = t + 2 * YIELD_MAX_S, None
+            return None
+        return target
 
     def _track_progress(self, pose: Pose, t: float) -> None:
         # Progress means moving somewhere, not nearing the goal: a detour may lead away from it.

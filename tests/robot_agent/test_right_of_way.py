@@ -83,7 +83,7 @@ def _drive(tmp_path, with_intents: bool, steps: int = 1400):
             if driver.follower is not None and driver.follower.giving_way:
                 gave_way[rid] += 1
             world.command(rid, step.v, step.w)
-            sender.send(world.t, st.pose, step.v, step.w, driver.waypoints, 0, False)
+            sender.send(world.t, st.pose, step.v, step.w, driver.waypoints, 0, driver.giving_way)
             inflight += [(k + 2, m) for m in out.sent]
             out.sent.clear()
         world.step()
