@@ -18,7 +18,9 @@ with the simulated time stamped in each message, so a late re-send still counts 
    longer than the lease logged that it held (no sub-task steps) and that its station answered, and
    advanced nothing in between;
 5. **convergence**: after each outage every robot of that host is heard again, and what it claims
-   agrees with its station's record, within ``CONVERGE_BOUND_S`` simulated seconds of the heal.
+   agrees with its station's record, within ``converge_bound(speed)`` simulated seconds of the heal: the
+   protocol's part (``CONVERGE_PROTOCOL_S``) plus the link's own recovery, TCP's retransmission back-off
+   after an outage, which is wall time (``LINK_RECOVERY_WALL_S`` at most) and so counts ``speed`` times.
 """
 
 from __future__ import annotations
@@ -35,9 +37,18 @@ from protocol.lease import LEASE_S
 from protocol.messages import AwardAck, TaskProgress, TaskStatus
 from protocol.transport import Node
 
-#: After a heal, every robot of the host must agree with its station's record within this many
-#: simulated seconds: the lease, the station's status period (2 s) twice, and the robot's info period.
-CONVERGE_BOUND_S = LEASE_S + 10.0
+#: After a heal, every robot of the host must agree with its station's record within this many simulated
+#: seconds of protocol: the lease, the station's status period (2 s) twice, the robot's info period, 4 s to spare ...
+CONVERGE_PROTOCOL_S = LEASE_S + 10.0
+#: ... plus the wall seconds TCP may wait to retransmit after the outage (its back-off doubles from 0.2 s).
+LINK_RECOVERY_WALL_S = 2.0
+
+
+def converge_bound(speed: float) -> float:
+    """The convergence bound in simulated seconds, at ``speed`` simulated seconds per wall second."""
+    return CONVERGE_PROTOCOL_S + LINK_RECOVERY_WALL_S * speed
+
+
 HELD = ("assigned", "underway", "transferring")
 _HOLD = re.compile(r"lease: holding (\S+) round (\d+) at t=([\d.]+)")
 _ANSWER = re.compile(r"lease: (\S+) answered for (\S+) at t=([\d.]+): (\w+)")
@@ -257,13 +268,24 @@ def _partitioned_hold(run, chaos, reports: list[Report], logs, audit) -> Invaria
     return Invariant("a partitioned robot stops and holds (lease rule)", not problems, detail)
 
 
+def episodes(outages: list[tuple[str, float, float]]) -> list[tuple[str, float, float]]:
+    """Outages of one host less than a lease apart (a flapping link) as one episode: healed at the last up."""
+    out: list[tuple[str, float, float]] = []
+    for host, down, up in sorted(outages, key=lambda o: (o[0], o[1])):
+        if out and out[-1][0] == host and down - out[-1][2] < LEASE_S:
+            out[-1] = (host, out[-1][1], up)
+        else:
+            out.append((host, down, up))
+    return out
+
+
 def convergence(run, chaos) -> list[dict[str, Any]]:
-    """For each outage: when (simulated seconds after the heal) every robot of the host was heard again
-    with a claim its station's record agrees with; None where one never was."""
+    """For each outage (a flapping link's outages as one): when, in simulated seconds after the heal, every
+    robot of the host was heard again with a claim its station's record agrees with; None where one never was."""
     audit = _audit(chaos)
     samples = chaos.claims.samples if chaos.claims else {}
     out = []
-    for host, down, up in chaos.outages:
+    for host, down, up in episodes(chaos.outages):
         worst: float | None = 0.0
         for robot in (r for r, h in chaos.placement.items() if h == host):
             agreed = None
@@ -282,15 +304,17 @@ def convergence(run, chaos) -> list[dict[str, Any]]:
 
 def _converged(run, chaos) -> Invariant:
     figures = convergence(run, chaos)
-    late = [f for f in figures if f["converged_s"] is None or f["converged_s"] > CONVERGE_BOUND_S]
+    speed = run.sc.speed if run.sc.clock == "free" else 1.0
+    bound = converge_bound(speed)
+    late = [f for f in figures if f["converged_s"] is None or f["converged_s"] > bound]
     worst = max((f["converged_s"] for f in figures if f["converged_s"] is not None), default=None)
     detail = (
         "; ".join(f"host {f['host']} healed at t={f['up']:g}: " + ("never agreed" if f["converged_s"] is None
                   else f"agreed after {f['converged_s']:g} s") for f in late)
-        or (f"{len(figures)} heal(s), the slowest agreed after {worst:g} s (bound {CONVERGE_BOUND_S:g} s)"
+        or (f"{len(figures)} heal(s), the slowest agreed after {worst:g} s (bound {bound:g} s at {speed:g}x)"
             if figures else "no outage")
     )  # fmt: skip
-    return Invariant(f"converged within {CONVERGE_BOUND_S:g} s of each heal", not late, detail)
+    return Invariant("converged within the bound after each heal", not late, detail)
 
 
 def check(run, chaos) -> list[Invariant]:

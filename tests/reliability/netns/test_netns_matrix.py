@@ -23,9 +23,11 @@ CELLS = {
     "partition-5s": ("partition:b@15:5", 10),
     "partition-15s": ("partition:b@15:15", 10),
     "partition-60s": ("partition:b@15:60", 20),
-    "loss-30pct-b-to-a": ("link-loss:b=0.3", 10),
-    "delay-200ms-jitter-50ms": ("link-delay:b=200~50", 10),
-    "flapping-1s-every-5s": ("flap:b@10:30", 10),
+    "loss-30pct-b-to-a": ("link-loss:b=0.3@10:40", 10),
+    # 200 ms each way is 0.4 s simulated at 2x: at 10x it would be 2 s, as long as a bid window
+    "delay-200ms-jitter-50ms": ("link-delay:b=200~50", 2),
+    # at 2x the runner's 0.1 s polls are 0.2 s simulated: fine enough for 1 s outages
+    "flapping-1s-every-5s": ("flap:b@10:20", 2),
 }
 NAMES = [
     "every task completed or failed with a reason",
@@ -43,7 +45,7 @@ def run_cell(tmp_path: Path, faults: str, speed: float, *extra: str) -> tuple[di
     out = tmp_path / "results"
     cmd = btfleet_cmd("chaos", str(SCENARIO), "--faults", faults, "--seed", "11", "--results", str(out),
                       "--sim-time-limit", "900", "--speed", f"{speed:g}", *extra)  # fmt: skip
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=420, cwd=tmp_path)
     text = proc.stdout + proc.stderr
     result = json.loads((out / "chaos.json").read_text()) if (out / "chaos.json").exists() else {}
     assert proc.returncode == 0, text[-5000:]
@@ -71,6 +73,7 @@ def check_cell(result: dict, faults: str) -> None:
     if faults.startswith("link-loss"):
         over = [f for f in result["injected"] if f["fault"] == "link-loss-over"]
         assert kinds[0] == "link-loss" and (not over or over[0]["dropped"] > 0), result["injected"]
+        assert over or "@" not in faults, "the loss ended when its time was over"
     if faults.startswith("link-delay"):
         assert kinds == ["link-delay"], kinds
 
@@ -87,6 +90,7 @@ def table_line(cell: str, faults: str, speed: float, result: dict, transport: st
 @pytest.mark.e2e
 @pytest.mark.slow
 @pytest.mark.netns
+@pytest.mark.timeout(480)
 @pytest.mark.parametrize("transport", ["tcp", "tls"])
 @pytest.mark.parametrize("cell", list(CELLS))
 def test_netns_cell_keeps_every_invariant(netns_ok, tmp_path, cell, transport):

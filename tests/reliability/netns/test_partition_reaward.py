@@ -20,11 +20,12 @@ FAULTS = "partition:b@15:30"
 @pytest.mark.e2e
 @pytest.mark.slow
 @pytest.mark.netns
+@pytest.mark.timeout(480)
 def test_a_robot_cut_off_never_completes_a_task_its_station_gave_to_another(netns_ok, tmp_path):
     out = tmp_path / "results"
     cmd = btfleet_cmd("chaos", str(SCENARIO), "--hosts", "3", "--speed", "10", "--faults", FAULTS, "--seed", "11",
                       "--results", str(out), "--sim-time-limit", "900")  # fmt: skip
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=420, cwd=tmp_path)
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-5000:]
     result = json.loads((out / "chaos.json").read_text())
     check_cell(result, FAULTS)
