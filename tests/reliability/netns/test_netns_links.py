@@ -159,3 +159,25 @@ def test_missing_root_is_a_clear_failure_not_a_skip(monkeypatch):
     monkeypatch.setattr("os.geteuid", lambda: 1000)
     with pytest.raises(NetnsError, match="need root"):
         require()
+
+
+@pytest.mark.parametrize(
+    ("args", "error"),
+    [
+        (["--hosts", "4"], "--hosts 4: give --hosts 2 or 3"),
+        (["--tls"], "--tls needs it"),
+        (["--hosts", "2", "--faults", "partition:c@10:5"], "host 'c' is not one of the robots' hosts (b)"),
+        (["--hosts", "3", "--faults", "link-loss:b=1.5"], "loss share 1.5 is not in (0, 1]"),
+        (["--hosts", "2", "--faults", "link-delay:b=200~300"], "expected partition:HOST@T:S"),
+        (["--hosts", "2", "--faults", "flap:b@x"], "expected partition:HOST@T:S"),
+        (["--faults", "partition:b@10:5"], "unknown kind 'partition'"),
+    ],
+)
+def test_bad_host_options_are_one_line_errors(tmp_path, args, error):
+    from tests.conftest import btfleet_cmd
+
+    out = subprocess.run(btfleet_cmd("chaos", *args, "--results", str(tmp_path / "r")), capture_output=True,
+                         text=True, timeout=60)  # fmt: skip
+    assert out.returncode == 2 and error in out.stderr, out.stderr
+    assert "Traceback" not in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "r").exists(), "nothing started"
