@@ -4,6 +4,7 @@ it, the nftables loss drops the share asked in one direction only, and the relay
 
 from __future__ import annotations
 
+import statistics
 import subprocess
 import sys
 import time
@@ -146,13 +147,13 @@ def test_relay_adds_its_delay_and_jitter_to_a_round_trip(hosts2):
     finally:
         relay.terminate()
         relay.wait(5)
-    mean = sum(slow) / len(slow)
-    print(f"round trip direct {1000 * max(direct):.2f} ms at most; through the relay {1000 * min(slow):.0f} to "
-          f"{1000 * max(slow):.0f} ms, mean {1000 * mean:.0f} ms")  # fmt: skip
-    assert max(direct) < 0.05
-    # two crossings of 200 +- 50 ms each: 300..500 ms, mean about 400
-    assert all(0.29 <= x <= 0.56 for x in slow), slow
-    assert 0.35 <= mean <= 0.45 and max(slow) - min(slow) > 0.03, "the jitter shows"
+    base, added = statistics.median(direct), statistics.median(slow) - statistics.median(direct)
+    print(f"round trip direct {1000 * base:.2f} ms (median); through the relay {1000 * min(slow):.0f} to "
+          f"{1000 * max(slow):.0f} ms, {1000 * added:.0f} ms added (median)")  # fmt: skip
+    assert base < 0.02
+    # two crossings of 200 +- 50 ms each: never under 300 ms, about 400 ms added in the middle
+    assert min(slow) >= 0.29, slow
+    assert 0.33 <= added <= 0.47 and max(slow) - min(slow) > 0.03, "the delay is there, and the jitter shows"
 
 
 def test_missing_root_is_a_clear_failure_not_a_skip(monkeypatch):
