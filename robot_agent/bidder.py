@@ -95,7 +95,9 @@ class Bidder:
         open: stations close a step or two apart, and the robot should take its best task, not the first.
         """
         anns = self._take_announcements()
-        self.cid.prefetch([(a.task.start.x, a.task.start.y) for a, _role in anns if a.auction_id not in self.answered])
+        # Announcements without their task's legs (a robot's transfer): ready the fields the planner will want.
+        self.cid.prefetch([(a.task.start.x, a.task.start.y) for a, _role in anns
+                           if a.auction_id not in self.answered and a.legs is None])  # fmt: skip
         for ann, _role in anns:
             self._answer(ann, None)
         held = self._held()
@@ -194,9 +196,10 @@ class Bidder:
         else:
             if after is not None:
                 route, first = self.route_leg()
-                result = self.cid.bid_after(route, battery, start, goal, h.requirements, first, self.speed())
+                result = self.cid.bid_after(route, battery, start, goal, h.requirements, first, self.speed(),
+                                            legs=ann.legs)  # fmt: skip
             else:
-                result = self.cid.bid((pose.x, pose.y), battery, start, goal, h.requirements, self.speed())
+                result = self.cid.bid((pose.x, pose.y), battery, start, goal, h.requirements, self.speed(), ann.legs)
             value, kind, reason = result.value, result.kind, result.reason
             evaluations = result.evaluations if result.legs and math.isfinite(result.dB) else []
             if evaluations:

@@ -3,8 +3,10 @@
 Perception fails on no or stale state, an empty battery or a robot that wants to move and cannot; the CID
 checks (seed 3.3.5) predict the final battery along the rest of the task or to the nearest station, at the
 cruising speed (``CruiseSpeed``). A check that fails says why in ``RobotFacts.why`` (CallHelp sends it).
-The CID checks are refreshed every ``check_period_s`` simulated seconds (and when the route changes), not
-on every tick: a plan costs milliseconds, a tick must not.
+A CID check is recomputed only when what it depends on changed (``Recheck``): the route (a new task, a
+sub-task done), the robot moved more than ``MOVE_M``, its battery changed more than ``BATTERY_PCT`` or its
+cruising speed more than ``SPEED_REL``, or ``check_period_s`` passed; CanReturn reads the station fields
+(``Planner.station_leg``: a lookup and a walk, no search). A tick must not cost a plan.
 """
 
 from __future__ import annotations
@@ -24,6 +26,13 @@ from .driver import Driver
 from .robot_cid import RobotCID
 
 log = logging.getLogger("btfleet.robot")
+
+#: A CID check is recomputed when the robot moved this far (m) since it was computed,
+MOVE_M = 1.0
+#: or its battery changed by this much (percentage points),
+BATTERY_PCT = 0.5
+#: or its cruising speed by this fraction.
+SPEED_REL = 0.05
 
 
 @dataclass
@@ -63,7 +72,9 @@ class Checks:
         self.driver = driver
         self.blackboard = blackboard
         self.cruise = CruiseSpeed()
-        self._cache: dict[str, tuple[Any, float, Any]] = {}
+        #: name -> (key, (time, x, y, battery, speed) when computed, result)
+        self._cache: dict[str, tuple[Any, tuple[float, ...], Any]] = {}
+        self.recomputed = 0
         self._stuck_ref: tuple[float, float, float] | None = None
         self._stuck_until = -math.inf
 
@@ -128,12 +139,16 @@ class Checks:
         self._cache.pop(name, None)
 
     def _check(self, name: str, key: tuple, compute: Callable[[], Any]) -> Any:
-        """A CID check, recomputed when ``key`` changes or ``check_period_s`` passed."""
-        now = self.facts.now
+        """A CID check, recomputed when ``key`` changed, the robot moved ``MOVE_M``, its battery changed
+        ``BATTERY_PCT``, its speed ``SPEED_REL``, or ``check_period_s`` passed since it was computed."""
+        f = self.facts
+        x, y = f.position()
+        at = (f.now, x, y, f.battery(), self.speed())
         cached = self._cache.get(name)
-        if cached is None or cached[0] != key or now - cached[1] >= self.cfg.check_period_s:
-            cached = (key, now, compute())
+        if cached is None or cached[0] != key or _changed(cached[1], at, self.cfg.check_period_s):
+            cached = (key, at, compute())
             self._cache[name] = cached
+            self.recomputed += 1
             fb = getattr(cached[2], "final_battery", None)
             if fb is not None:  # the CID's predicted final battery, for monitors (CanContinue.FB)
                 self.blackboard[f"Can{name.capitalize()}.FB"] = round(fb, 1)
@@ -171,3 +186,15 @@ class Checks:
         if not result.ok:
             f.why = (HelpReason.CANNOT_RETURN, result.reason)
         return result.ok
+
+
+def _changed(then: tuple[float, ...], now: tuple[float, ...], period_s: float) -> bool:
+    """Whether a check computed at ``then`` (time, x, y, battery, speed) is stale at ``now``."""
+    t0, x0, y0, b0, v0 = then
+    t, x, y, b, v = now
+    return (
+        t - t0 >= period_s
+        or (x - x0) ** 2 + (y - y0) ** 2 > MOVE_M**2
+        or abs(b - b0) > BATTERY_PCT
+        or abs(v - v0) > SPEED_REL * max(v0, 1e-9)
+    )

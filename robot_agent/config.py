@@ -26,8 +26,9 @@ class RobotConfig:
     battery_capacity_wh: float | None = None
     battery_health: float | None = None
     initial_battery_pct: float | None = None
-    #: How often the CID checks (CanContinue, CanReturn) are re-evaluated, simulated seconds.
-    check_period_s: float = 1.0
+    #: The longest a CID check's answer (CanContinue, CanReturn) is kept, simulated seconds; it is recomputed
+    #: sooner when the robot moved, its battery or its speed changed (``checks.MOVE_M`` and the others).
+    check_period_s: float = 10.0
     #: Tasks the robot takes on after the one under way (bidding for them while committed); 0: none.
     queue_depth: int = 1
     info_period_s: float = 2.0

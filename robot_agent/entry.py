@@ -74,7 +74,7 @@ def run_robot(
     battery_health: float | None = None,
     retrain_min_rows: int = 20,
     retrain_epochs: int = 100,
-    check_period: float = 1.0,
+    check_period: float = 10.0,
     queue_depth: int = 1,
     stuck_s: float = 30.0,
     seed: int = 0,

@@ -51,7 +51,7 @@ OPTIONS: list[tuple] = [
     ("--retrain-min-rows", "retrain_min_rows", int, _D.retrain_min_rows, "Fewest CID rows worth a retraining.",
      (1, None), None),
     ("--retrain-epochs", "retrain_epochs", int, _D.retrain_epochs, "Most epochs per retraining.", (1, None), None),
-    ("--check-period", "check_period", float, _D.check_period_s, "CanContinue/CanReturn refresh, sim s.",
+    ("--check-period", "check_period", float, _D.check_period_s, "Longest a CanContinue/CanReturn is kept, sim s.",
      (0, None), None),
     ("--queue-depth", "queue_depth", int, _D.queue_depth, "Tasks to queue after the one under way (0 or 1).",
      (0, 1), None),

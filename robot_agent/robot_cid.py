@@ -14,7 +14,9 @@ import logging
 import math
 from dataclasses import dataclass
 
-from .cid.bidding import BidResult, CheckResult, compute_bid, evaluate_leg
+from protocol.messages import TaskLegs
+
+from .cid.bidding import MIN_SPEED, BidResult, CheckResult, chain_bid, evaluate_leg, missing_requirements
 from .cid.inference import ModelSlot
 from .cid.store import CIDStore, Row
 from .cid.trainer import Trainer, load_model
@@ -100,8 +102,12 @@ class RobotCID:
 
     # Decisions ------------------------------------------------------------------------------------------
     def bid(self, position: Point, battery: float, start: Point, goal: Point, requirements,
-            continue_speed: float | None = None) -> BidResult:  # fmt: skip
+            continue_speed: float | None = None, legs: TaskLegs | None = None) -> BidResult:  # fmt: skip
         """The BID for a task (three chained evaluations), with one model for all three.
+
+        The first leg (``position`` to the start) is read off one distance field from ``position``
+        (``Planner.leg_from``); the task's own legs come from the announcement (``legs``, computed once by
+        its station) when they were computed for this robot's map and size, else from the planner.
 
         With ``continue_speed`` a finite BID also needs CanContinue to hold at the task's start (one
         virtual task from ``position`` through the start to the goal at that speed): a robot must not win a
@@ -109,31 +115,53 @@ class RobotCID:
         last task's speed against one leg at the cruising speed), and a paper-CID run re-auctioned one
         task thousands of times that way.
         """
-        result = compute_bid(
-            self.slot.model,
-            self._task_plans,
-            position=position,
-            battery=battery,
-            speed=self.avg_speed,
-            start=start,
-            goal=goal,
-            requirements=requirements,
-            capabilities=self.capabilities,
-        )
+        missing = missing_requirements(requirements, self.capabilities)
+        if missing:
+            return BidResult(math.inf, math.inf, math.inf, (), f"unmet requirements: {', '.join(missing)}")
+        own = self._announced(legs)
+        if own is None:
+            task, home = self._task_plans.plan(start, goal, dynamic=False), self._task_plans.nearest_station(goal)
+            own = (
+                None if task is None else (task.d, task.np),
+                None if home is None else (home.station, home.plan.d, home.plan.np),
+            )
+        to_start = self.planner.leg_from(position, start)
+        if to_start is None:
+            return BidResult(math.inf, math.inf, math.inf, (), "no path to the task start")
+        task_leg, home_leg = own
+        if task_leg is None:
+            return BidResult(math.inf, math.inf, math.inf, (), "no path from the task start to its goal")
+        if home_leg is None:
+            return BidResult(math.inf, math.inf, math.inf, (), "no path from the task goal to a station")
+        station, *home_path = home_leg
+        model = self.slot.model
+        result = chain_bid(model, (to_start, task_leg, tuple(home_path)), battery, max(self.avg_speed, MIN_SPEED),
+                           station)  # fmt: skip
         if continue_speed is None or not math.isfinite(result.value):
             return result
-        check = self.can_reach([position, start, goal], battery, continue_speed)
+        check = self._check(model, to_start[0] + task_leg[0], to_start[1] + task_leg[1], battery, continue_speed)
         if check.ok:
             return result
         return BidResult(math.inf, math.inf, math.inf, (), f"CanContinue would fail at the start: {check.reason}")
+
+    def _announced(self, legs: TaskLegs | None):
+        """The announcement's (task leg, (station, home leg)) if they hold for this planner, else None."""
+        p = self.planner
+        if legs is None or abs(legs.inflation_m - p.inflation) > 1e-6 or abs(legs.resolution_m - p.resolution) > 1e-9:
+            return None
+        if legs.home is not None and legs.station not in p.stations:
+            return None  # a station this robot does not know: plan the way home itself
+        task = None if legs.task is None else (legs.task.d, legs.task.np)
+        home = None if legs.home is None else (legs.station, legs.home.d, legs.home.np)
+        return task, home
 
     def prefetch(self, targets: list[Point]) -> None:
         """Ready the distance fields of these bid targets (task starts) before bidding on them."""
         self.planner.prefetch(targets)
 
     def bid_after(self, route: list[Point], battery: float, start: Point, goal: Point, requirements,
-                  first_leg: tuple[float, int] | None = None,
-                  continue_speed: float | None = None) -> BidResult:  # fmt: skip
+                  first_leg: tuple[float, int] | None = None, continue_speed: float | None = None,
+                  legs: TaskLegs | None = None) -> BidResult:  # fmt: skip
         """The BID for a task queued after the current one (queue depth 1).
 
         One evaluation along the rest of the current task (``route``, from the pose to its goal), then the
@@ -144,7 +172,7 @@ class RobotCID:
         if not rest.ok:
             reason = rest.reason or "the current task would use the battery up"
             return BidResult(math.inf, math.inf, math.inf, (), f"cannot queue it: {reason}")
-        after = self.bid(route[-1], rest.final_battery, start, goal, requirements, continue_speed)
+        after = self.bid(route[-1], rest.final_battery, start, goal, requirements, continue_speed, legs)
         if not math.isfinite(after.value):
             return after
         dt, db = rest.dT + after.dT, rest.dB + after.dB
@@ -185,25 +213,28 @@ class RobotCID:
         route = self.route(points, first_leg)
         if route is None:
             return CheckResult(False, -math.inf, math.inf, math.inf, "no path along the rest of the task")
-        leg = evaluate_leg(self.slot.model, "continue", route[0], route[1], battery, speed)
+        return self._check(self.slot.model, route[0], route[1], battery, speed, "continue")
+
+    @staticmethod
+    def _check(model, d: float, n: int, battery: float, speed: float, name: str = "continue") -> CheckResult:
+        """One virtual task of (d, np): FB > 0 (seed 3.3.5)."""
+        leg = evaluate_leg(model, name, d, n, battery, speed)
         reason = "" if leg.final_battery > 0 else f"predicted final battery {leg.final_battery:.1f} %"
         return CheckResult(leg.final_battery > 0, leg.final_battery, leg.dT, leg.dB, reason)
 
     def can_return(self, position: Point, battery: float, speed: float, station: Point | None = None) -> CheckResult:
         """CanReturn: one virtual task to ``station`` (default: the nearest by path); FB > 0."""
         if station is None:
-            home = self.planner.nearest_station(position)
+            home = self.planner.station_leg(position)  # the station fields: a lookup and a walk
             if home is None:
                 return CheckResult(False, -math.inf, math.inf, math.inf, "no path to any station")
-            d, n = home.plan.d, home.plan.np
+            d, n = home[1], home[2]
         else:
             route = self.route([position, station])
             if route is None:
                 return CheckResult(False, -math.inf, math.inf, math.inf, "no path to the station")
             d, n = route
-        leg = evaluate_leg(self.slot.model, "return", d, n, battery, speed)
-        reason = "" if leg.final_battery > 0 else f"predicted final battery {leg.final_battery:.1f} %"
-        return CheckResult(leg.final_battery > 0, leg.final_battery, leg.dT, leg.dB, reason)
+        return self._check(self.slot.model, d, n, battery, speed, "return")
 
     def predict(self, d: float, np_: int, battery: float, speed: float) -> tuple[float, float]:
         return self.slot.model.predict(d, np_, battery, speed)

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import msgspec
 
@@ -45,6 +45,8 @@ from protocol.messages import (
     Bid,
     RobotInfo,
     SubTask,
+    TaskHeader,
+    TaskLegs,
     TaskProgress,
     TaskState,
     TaskStatus,
@@ -78,6 +80,8 @@ class Auctioneer(Ledger):
         self.hearing = Hearing(self.config.holder_silence_s)
         #: Inside ``batch()``: events are taken in, decisions wait for the end of the batch.
         self._batching = 0
+        #: The task's own legs for its announcements, once the map is known (``station.legs``).
+        self.legs: Callable[[TaskHeader], TaskLegs] | None = None
 
     # Reading -----------------------------------------------------------------------------------------
     def queued(self) -> int:
@@ -296,6 +300,7 @@ class Auctioneer(Ledger):
             task=entry.task.header,
             deadline=deadline,
             t=self.now,
+            legs=self.legs(entry.task.header) if self.legs is not None else None,
         )
         expected = frozenset(r for r in self.alive if self._room(r))
         self.rounds[entry.id] = Round(entry.id, entry.round, deadline, ann, expected, last_announce=self.now)

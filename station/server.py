@@ -47,6 +47,7 @@ from .auctioneer import Auctioneer
 from .docks import Docks, ring
 from .help import HelpDesk
 from .intake import Area, Bounds, IntakeError, build_task, check
+from .legs import LegPlanner
 from .records import Event, TaskEntry
 from .refusals import Refusals, sender_problem
 from .rounds import Announce, AuctionConfig, Changed, Publish, SendAward
@@ -383,6 +384,10 @@ class StationServer:
             log.warning("the world's map reply is not a map: %s", decode(data, ErrorReply, key).error)
             return
         self.area = Area.from_grid(grid)
+        try:  # the task's own legs go with its announcements (station.legs); without them robots plan them
+            self.auction.legs = LegPlanner(grid).legs
+        except ValueError as exc:
+            log.warning("map %s: no task legs in announcements (%s)", grid.info.name, exc)
         site = next((s for s in grid.stations if s.id == self.cfg.id), None)
         if site is not None and site.docks and len(site.docks) >= self.docks.total:
             self.docks.positions = list(site.docks[: self.docks.total])

@@ -4,7 +4,19 @@
 Schema export iterate over it.
 """
 
-from .auction import AuctionAnnouncement, Award, AwardAck, Bid, BidKind, Evaluation, TaskTransfer, TransferAck
+from .auction import (
+    DEFAULT_PLAN_INFLATION_M,
+    AuctionAnnouncement,
+    Award,
+    AwardAck,
+    Bid,
+    BidKind,
+    Evaluation,
+    PathLeg,
+    TaskLegs,
+    TaskTransfer,
+    TransferAck,
+)
 from .bt import BB_MAX_ENTRIES, BbValue, BtBlackboard, BtNode, BtStatus, BtTree, BtTreeRequest, NodeStatus
 from .common import SCHEMA_MAJOR, SCHEMA_MINOR, ErrorReply, Message, Point, Pose, Twist
 from .robot import (

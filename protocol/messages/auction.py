@@ -19,8 +19,39 @@ from .task import Task, TaskHeader
 BidValue = Annotated[float, msgspec.Meta(ge=0)]
 
 
+#: The planning inflation (m) of a robot of the default size: radius 0.25 m plus the planner's margin
+#: (clearance 0.15 m + 0.05 m). Stations compute ``TaskLegs`` with it; a robot of another size plans itself.
+DEFAULT_PLAN_INFLATION_M = 0.45
+
+
+class PathLeg(msgspec.Struct, kw_only=True, array_like=True):
+    """The CID's path inputs of one leg on the static map: length ``d`` (m) and segment count ``np``."""
+
+    d: Annotated[float, msgspec.Meta(ge=0, le=1e9)]
+    np: Annotated[int, msgspec.Meta(ge=0, le=2**31)]
+
+
+class TaskLegs(msgspec.Struct, kw_only=True):
+    """The task's own legs, computed once by its station on the static map (additive in protocol 1).
+
+    ``task``: start to goal; ``home``: goal to the nearest station by path (``station``). None: no path.
+    They hold for the map planned at ``resolution_m`` with obstacles grown by ``inflation_m``; a robot that
+    plans otherwise ignores them and plans the legs itself.
+    """
+
+    task: PathLeg | None = None
+    home: PathLeg | None = None
+    station: str = ""
+    inflation_m: Annotated[float, msgspec.Meta(ge=0, le=100)] = DEFAULT_PLAN_INFLATION_M
+    resolution_m: Annotated[float, msgspec.Meta(gt=0, le=100)] = 0.1
+
+
 class AuctionAnnouncement(Message, kw_only=True):
-    """An auctioneer offers a task; bids are due by ``deadline`` (simulated seconds)."""
+    """An auctioneer offers a task; bids are due by ``deadline`` (simulated seconds).
+
+    ``legs`` (optional, additive): the task's start-to-goal and goal-to-station legs, so a robot plans only
+    its own leg to the start (docs/protocol.md).
+    """
 
     auction_id: TaskId
     round: Count
@@ -28,6 +59,7 @@ class AuctionAnnouncement(Message, kw_only=True):
     task: TaskHeader
     deadline: SimTime
     t: SimTime = 0.0
+    legs: TaskLegs | None = None
 
 
 class BidKind(enum.StrEnum):

@@ -140,13 +140,22 @@ def compute_bid(
     home = planner.nearest_station(goal)
     if home is None:
         return BidResult(INF, INF, INF, (), "no path from the task goal to a station")
+    paths = ((to_start.d, to_start.np), (task.d, task.np), (home.plan.d, home.plan.np))
+    return chain_bid(model, paths, battery, v, home.station)
+
+
+def chain_bid(model: CIDModel, paths, battery: float, speed: float, station: str | None) -> BidResult:
+    """The three chained evaluations of a bid from its legs' (d, np): to the start, the task, to the station.
+
+    Each leg starts with the battery the one before it leaves (seed 3.3.4); ``speed`` is already floored.
+    """
     legs = []
     b = battery
-    for name, path in (("to_start", to_start), ("task", task), ("to_station", home.plan)):
-        leg = evaluate_leg(model, name, path.d, path.np, b, v)
+    for name, (d, np_) in zip(("to_start", "task", "to_station"), paths, strict=True):
+        leg = evaluate_leg(model, name, d, np_, b, speed)
         legs.append(leg)
         b = leg.final_battery
-    return _total(tuple(legs), home.station)
+    return _total(tuple(legs), station)
 
 
 def _total(legs: tuple[Leg, ...], station: str | None) -> BidResult:

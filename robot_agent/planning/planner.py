@@ -21,6 +21,7 @@ from protocol.messages import OccupancyGrid, RangeScan
 from .fields import FieldCache
 from .grid import GridMap
 from .inflate import disk_offsets, inflate
+from .legs import leg_of
 from .search import SQRT2, SearchGrid
 from .smooth import segment_clear, string_pull
 
@@ -93,6 +94,9 @@ class Planner:
         self._dynamic: SearchGrid | None = None
         self._fields: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self.field_cache = FieldCache(self._static, field_dir, keep=field_keep)
+        #: Fields from the robot's own recent positions (``leg_from``): moves only, never shared.
+        self._own: dict[tuple[int, int], np.ndarray] = {}
+        self.own_fields = 0
 
     @classmethod
     def from_occupancy_grid(cls, msg: OccupancyGrid, **kwargs) -> Planner:
@@ -156,8 +160,60 @@ class Planner:
         cell = self._snap(search, point)
         if cell is None:
             return None
+        best = self._nearest(search.index(*cell))
+        if best is None:
+            return None
+        length, sid = best
+        cells = search.path_from_field(self._fields[sid][1], cell)
+        return StationPlan(sid, self._smooth(search, point, self.stations[sid], cells, length))
+
+    def leg_from(self, source: Point, target: Point) -> tuple[float, int] | None:
+        """(d m, np) of the static leg from ``source`` to ``target``, off the distance field of ``source``.
+
+        The bid's first leg: one field from the robot's position (computed once for a cell, the last
+        two kept) answers the leg to every task start by a walk and ``legs.leg_of`` (no search per bid).
+        """
+        search = self._static
+        s, g = self._snap(search, source), self._snap(search, target)
+        if s is None or g is None:
+            return None
+        moves = self._own.pop(s, None)
+        if moves is None:
+            moves = search.distance_field(s)[1]
+            self.own_fields += 1
+        self._own[s] = moves
+        while len(self._own) > 2:
+            self._own.pop(next(iter(self._own)))
+        if not (g == s or moves[search.index(*g)] >= 0):
+            return None
+        return self._leg(search, search.path_from_field(moves, g)[::-1], source, target)
+
+    def station_leg(self, point: Point) -> tuple[str, float, int] | None:
+        """(station, d m, np) of the static leg from ``point`` to the nearest station by path, off the
+        station fields (a lookup and a walk, no search): CanReturn's input."""
+        search = self._static
+        cell = self._snap(search, point)
+        if cell is None:
+            return None
+        best = self._nearest(search.index(*cell))
+        if best is None:
+            return None
+        sid = best[1]
+        cells = search.path_from_field(self._fields[sid][1], cell)
+        d, n = self._leg(search, cells, point, self.stations[sid])
+        return sid, d, n
+
+    def _leg(self, search: SearchGrid, cells: list[tuple[int, int]], start: Point, goal: Point) -> tuple[float, int]:
+        free = search.free.reshape(search.shape[0] + 2, search.shape[1] + 2)[1:-1, 1:-1]
+        pts: list[Point] = [(c + 0.5, r + 0.5) for r, c in cells]
+        pts[0], pts[-1] = self._to_cells(start), self._to_cells(goal)
+        if len(pts) == 1:
+            pts.append(self._to_cells(goal))
+        d, n = leg_of(free, pts)
+        return d * self.resolution, n
+
+    def _nearest(self, idx: int) -> tuple[float, str] | None:
         best: tuple[float, str] | None = None
-        idx = search.index(*cell)
         for sid in self.stations:
             field = self._field(sid)
             if field is None:
@@ -165,11 +221,7 @@ class Planner:
             d = float(field[0][idx])
             if d < math.inf and (best is None or d < best[0]):
                 best = (d, sid)
-        if best is None:
-            return None
-        length, sid = best
-        cells = search.path_from_field(self._fields[sid][1], cell)
-        return StationPlan(sid, self._smooth(search, point, self.stations[sid], cells, length))
+        return best
 
     def warm(self) -> None:
         """Compute the station distance fields now (about 0.1 s each) instead of at the first bid."""
