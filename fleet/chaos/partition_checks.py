@@ -18,9 +18,8 @@ with the simulated time stamped in each message, so a late re-send still counts 
    longer than the lease logged that it held (no sub-task steps) and that its station answered, and
    advanced nothing in between;
 5. **convergence**: after each outage every robot of that host is heard again, and what it claims
-   agrees with its station's record, within ``converge_bound(speed)`` simulated seconds of the heal: the
-   protocol's part (``CONVERGE_PROTOCOL_S``) plus the link's own recovery, TCP's retransmission back-off
-   after an outage, which is wall time (``LINK_RECOVERY_WALL_S`` at most) and so counts ``speed`` times.
+   agrees with its station's record, within ``CONVERGE_PROTOCOL_S`` simulated seconds of its first word
+   after the heal. The time until that first word (the link's recovery) is measured and reported.
 """
 
 from __future__ import annotations
@@ -37,18 +36,11 @@ from protocol.lease import LEASE_S
 from protocol.messages import AwardAck, TaskProgress, TaskStatus
 from protocol.transport import Node
 
-#: After a heal, every robot of the host must agree with its station's record within this many simulated
-#: seconds of protocol: the lease, the station's status period (2 s) twice, the robot's info period, 4 s to spare ...
+#: Once a robot of a healed host is heard again, it must agree with its station's record within this many
+#: simulated seconds: the lease, the station's status period (2 s) twice, the robot's info period, 4 s to spare.
+#: How long it takes to be heard again is the link's and the machine's (TCP's retransmission back-off after an
+#: outage is wall time, so it counts ``--speed`` times): measured and reported, not bounded.
 CONVERGE_PROTOCOL_S = LEASE_S + 10.0
-#: ... plus the wall seconds TCP may wait to retransmit after the outage (its back-off doubles from 0.2 s).
-LINK_RECOVERY_WALL_S = 2.0
-
-
-def converge_bound(speed: float) -> float:
-    """The convergence bound in simulated seconds, at ``speed`` simulated seconds per wall second."""
-    return CONVERGE_PROTOCOL_S + LINK_RECOVERY_WALL_S * speed
-
-
 HELD = ("assigned", "underway", "transferring")
 _HOLD = re.compile(r"lease: holding (\S+) round (\d+) at t=([\d.]+)")
 _ANSWER = re.compile(r"lease: (\S+) answered for (\S+) at t=([\d.]+): (\w+)")
@@ -280,41 +272,51 @@ def episodes(outages: list[tuple[str, float, float]]) -> list[tuple[str, float, 
 
 
 def convergence(run, chaos) -> list[dict[str, Any]]:
-    """For each outage (a flapping link's outages as one): when, in simulated seconds after the heal, every
-    robot of the host was heard again with a claim its station's record agrees with; None where one never was."""
+    """For each outage (a flapping link's outages as one), in simulated seconds after the heal: when every
+    robot of the host was heard again (``heard_s``), and when each said what its station's record agrees with
+    (``converged_s``; ``after_heard_s`` counts from its first word). None where a robot never was."""
     audit = _audit(chaos)
     samples = chaos.claims.samples if chaos.claims else {}
     out = []
     for host, down, up in episodes(chaos.outages):
-        worst: float | None = 0.0
+        heard: list[float | None] = []
+        agreed: list[float | None] = []
+        after: list[float | None] = []
         for robot in (r for r, h in chaos.placement.items() if h == host):
-            agreed = None
-            for t, task in sorted(samples.get(robot, []), key=lambda s: s[0]):
-                if t < up:
-                    continue
-                mine = {x for x in run.task_ids if _holder_at(audit, x, robot, t)}
-                if (task is None and not mine) or (task is not None and task in mine):
-                    agreed = t
-                    break
-            worst = None if agreed is None or worst is None else max(worst, agreed - up)
-        out.append({"host": host, "down": round(down, 3), "up": round(up, 3),
-                    "converged_s": None if worst is None else round(worst, 3)})  # fmt: skip
+            later = [(t, task) for t, task in sorted(samples.get(robot, []), key=lambda s: s[0]) if t >= up]
+            first = later[0][0] if later else None
+            ok = next((t for t, task in later if _agrees(run, audit, robot, task, t)), None)
+            heard.append(first)
+            agreed.append(ok)
+            after.append(None if ok is None else ok - first)
+        out.append({"host": host, "down": round(down, 3), "up": round(up, 3), "heard_s": _worst(heard, up),
+                    "converged_s": _worst(agreed, up), "after_heard_s": _worst(after, 0.0)})  # fmt: skip
     return out
+
+
+def _agrees(run, audit, robot: str, task: str | None, t: float) -> bool:
+    mine = {x for x in run.task_ids if _holder_at(audit, x, robot, t)}
+    return (task is None and not mine) or (task is not None and task in mine)
+
+
+def _worst(values: list[float | None], origin: float) -> float | None:
+    if not values or any(v is None for v in values):
+        return None
+    return round(max(values) - origin, 3)
 
 
 def _converged(run, chaos) -> Invariant:
     figures = convergence(run, chaos)
-    speed = run.sc.speed if run.sc.clock == "free" else 1.0
-    bound = converge_bound(speed)
-    late = [f for f in figures if f["converged_s"] is None or f["converged_s"] > bound]
-    worst = max((f["converged_s"] for f in figures if f["converged_s"] is not None), default=None)
+    late = [f for f in figures if f["after_heard_s"] is None or f["after_heard_s"] > CONVERGE_PROTOCOL_S]
     detail = (
-        "; ".join(f"host {f['host']} healed at t={f['up']:g}: " + ("never agreed" if f["converged_s"] is None
-                  else f"agreed after {f['converged_s']:g} s") for f in late)
-        or (f"{len(figures)} heal(s), the slowest agreed after {worst:g} s (bound {bound:g} s at {speed:g}x)"
-            if figures else "no outage")
+        "; ".join(f"host {f['host']} healed at t={f['up']:g}: " + ("a robot was never heard again or never agreed"
+                  if f["after_heard_s"] is None else f"agreed {f['after_heard_s']:g} s after its first word")
+                  for f in late)
+        or "; ".join(f"host {f['host']} healed at t={f['up']:g}: heard again after {f['heard_s']:g} s, agreed after "
+                     f"{f['converged_s']:g} s" for f in figures)
+        or "no outage"
     )  # fmt: skip
-    return Invariant("converged within the bound after each heal", not late, detail)
+    return Invariant(f"converged within {CONVERGE_PROTOCOL_S:g} s of being heard again", not late, detail)
 
 
 def check(run, chaos) -> list[Invariant]:
