@@ -7,8 +7,7 @@ import math
 import pytest
 
 from protocol.messages import BidKind, Drop, GoTo, HelpReason, Pick, TaskState
-
-from .conftest import HALL
+from tests.robot_agent.conftest import HALL
 
 pytestmark = pytest.mark.e2e
 

@@ -13,8 +13,7 @@ from robot_agent.cid import model as cid_model
 from robot_agent.cid import synthetic
 from robot_agent.cid.features import accuracy
 from robot_agent.cid.inference import CIDModel, packaged
-
-from ..conftest import REPO
+from tests.conftest import REPO
 
 
 def test_synthetic_data_follows_the_seed():

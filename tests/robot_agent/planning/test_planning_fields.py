@@ -9,8 +9,7 @@ import pytest
 
 from robot_agent.planning import GridMap, Planner
 from robot_agent.planning import fields as fields_mod
-
-from .test_planning_planner import _dense_clear
+from tests.robot_agent.planning.test_planning_planner import _dense_clear
 
 
 def _map(seed: int = 0) -> GridMap:
