@@ -1,7 +1,8 @@
 """``btfleet chaos``: run a scenario with injected faults and check the invariants (see fleet/chaos/harness.py).
 
 One run by default. ``--soak MINUTES`` runs again and again, with seeds S, S+1, ..., for that many
-minutes of wall time, and sums the figures. The last line printed is JSON.
+minutes of wall time, and sums the figures. The last line printed is JSON. ``--hosts 2|3`` (root) spreads
+the fleet over network-namespace hosts and allows link faults (fleet/chaos/hosts.py).
 """
 
 from __future__ import annotations
