@@ -148,6 +148,7 @@ ROLE_GRANTS: dict[str, list[Grant]] = {
             _from("robot", keys.TASK_STATUS),
             _from("station", keys.DOCK, to_me=True),
             _from("station", keys.STATION_INFO),
+            _from("robot", keys.INTENT),  # neighbours' pose, velocity and path, for reciprocal avoidance
         ),
         asks=(keys.MAP, keys.REGISTER),
         watches=("robot/*/alive",),

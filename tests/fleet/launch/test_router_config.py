@@ -20,7 +20,7 @@ import zenoh
 
 from protocol import keys
 from protocol.messages import Award, HelpCall, HelpReason, Point, Pose, Task, TaskHeader, TaskTransfer, VelocityCommand
-from protocol.transport import Node, TransportError, TransportSettings
+from protocol.transport import EXIT_CONFIG, Node, TransportError, TransportSettings
 from tests.conftest import REPO, btfleet_cmd, free_port, read_line_with, wait_for
 
 DEPLOY = REPO / "deploy"
@@ -50,7 +50,7 @@ def test_bad_config_file_is_a_clear_error(tmp_path):
     bad = tmp_path / "bad.json5"
     bad.write_text((DEPLOY / "zenoh-router.json5").read_text().replace("enable_mtls", "enable_mtlz"))
     result = subprocess.run(btfleet_cmd("router", "--config", str(bad)), capture_output=True, text=True, timeout=30)
-    assert result.returncode == 2 and "unknown field `enable_mtlz`" in result.stderr
+    assert result.returncode == EXIT_CONFIG and "unknown field `enable_mtlz`" in result.stderr
     assert "Traceback" not in result.stderr
     with pytest.raises(TransportError, match="bad Zenoh configuration file"):
         TransportSettings(config_file=str(bad)).zenoh_config()
