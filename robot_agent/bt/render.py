@@ -15,10 +15,10 @@ from xml.sax.saxutils import escape, quoteattr
 
 from .layout import Box, extent, tidy_layout
 from .node import ACTION, CONDITION, CONTROL, DECORATOR, SUBTREE, Node
-from .status import FAILURE, NAMES, RUNNING, SUCCESS
+from .status import FAILURE, NAMES, RUNNING, SKIPPED, SUCCESS
 from .tree import Tree
 
-COLOURS = {SUCCESS: "#1f4fd8", RUNNING: "#1a9a3a", FAILURE: "#d62828"}
+COLOURS = {SUCCESS: "#1f4fd8", RUNNING: "#1a9a3a", FAILURE: "#d62828", SKIPPED: "#8c8c8c"}
 TWIN_COLOUR = "#3b82f6"
 #: (text symbol, TikZ symbol) by node ID.
 SYMBOLS = {
@@ -36,6 +36,32 @@ SYMBOLS = {
     "Timeout": ("⏱", "Timeout"),
     "Flipper": ("⇔", r"$\Leftrightarrow$"),
     "SubTree": ("⊂", r"$\subset$"),
+    "AsyncSequence": ("A→", r"A$\rightarrow$"),
+    "AsyncFallback": ("A?", "A?"),
+    "ParallelAll": ("⇒all", r"$\Rightarrow$all"),
+    "IfThenElse": ("if", "if"),
+    "WhileDoElse": ("while", "while"),
+    "TryCatch": ("try", "try"),
+    **{f"Switch{n}": ("switch", "switch") for n in range(2, 7)},
+    "KeepRunningUntilFailure": ("↻!", r"$\circlearrowright$!"),
+    "Delay": ("⏳", "Delay"),
+    "RunOnce": ("1×", r"1$\times$"),
+    "Precondition": ("pre", "pre"),
+    **{f"Loop{t}": ("loop", "loop") for t in ("Int", "Bool", "Double", "String")},
+    "SkipUnlessUpdated": ("Δ?", r"$\Delta$?"),
+    "WaitValueUpdate": ("Δ…", r"$\Delta$\ldots"),
+}
+#: The port a control or decorator shows next to its symbol, and the unit written after it.
+PARAMS = {
+    "Repeat": ("num_cycles", ""),
+    "RetryUntilSuccessful": ("num_attempts", ""),
+    "Timeout": ("msec", " ms"),
+    "Delay": ("delay_msec", " ms"),
+    "Precondition": ("if", ""),
+    **{f"Switch{n}": ("variable", "") for n in range(2, 7)},
+    **{f"Loop{t}": ("queue", "") for t in ("Int", "Bool", "Double", "String")},
+    "SkipUnlessUpdated": ("entry", ""),
+    "WaitValueUpdate": ("entry", ""),
 }
 ROOT_SYMBOL = ("∅", r"$\emptyset$")
 CHAR_W, LINE_H = 7.4, 16.0
@@ -65,14 +91,11 @@ class View:
 
 
 def _param(node: Node) -> str:
-    ports = node.port_texts()
-    if node.type_id == "Repeat":
-        return f" {ports.get('num_cycles', '')}"
-    if node.type_id == "RetryUntilSuccessful":
-        return f" {ports.get('num_attempts', '')}"
-    if node.type_id == "Timeout":
-        return f" {ports.get('msec', '')} ms"
-    return ""
+    if node.type_id not in PARAMS:
+        return ""
+    port, unit = PARAMS[node.type_id]
+    text = node.raw_port(port)
+    return f" {text}{unit}" if text is not None else ""
 
 
 def build_view(tree: Tree, statuses: dict[int, int] | None = None) -> View:

@@ -4,19 +4,28 @@
 // small box in its status colour (blue success, green running, red failure) and so does the link to it;
 // links to nodes the tick did not reach stay black. Twins are joined by a dashed blue link.
 
-export const IDLE = 0, RUNNING = 1, SUCCESS = 2, FAILURE = 3;
-export const STATUS_NAMES = ["IDLE", "RUNNING", "SUCCESS", "FAILURE"];
-export const COLOURS = { [SUCCESS]: "#1f4fd8", [RUNNING]: "#1a9a3a", [FAILURE]: "#d62828" };
+export const IDLE = 0, RUNNING = 1, SUCCESS = 2, FAILURE = 3, SKIPPED = 4;
+export const STATUS_NAMES = ["IDLE", "RUNNING", "SUCCESS", "FAILURE", "SKIPPED"];
+export const COLOURS = { [SUCCESS]: "#1f4fd8", [RUNNING]: "#1a9a3a", [FAILURE]: "#d62828", [SKIPPED]: "#8c8c8c" };
 export const TWIN_COLOUR = "#3b82f6";
 const SVGNS = "http://www.w3.org/2000/svg";
 
-// BehaviorTree.CPP's node IDs that btfleet ships, by kind; the seed's names are aliases.
+// BehaviorTree.CPP 4.10's built-in node IDs (all of them ship in btfleet), by kind; the seed's names
+// and BehaviorTree.CPP's old spellings are aliases.
+const SWITCHES = ["Switch2", "Switch3", "Switch4", "Switch5", "Switch6"];
+const LOOPS = ["LoopInt", "LoopBool", "LoopDouble", "LoopString"];
 export const BUILTIN_KINDS = {
-  Sequence: "Control", ReactiveSequence: "Control", SequenceWithMemory: "Control",
-  Fallback: "Control", ReactiveFallback: "Control", Parallel: "Control",
-  Inverter: "Decorator", ForceSuccess: "Decorator", ForceFailure: "Decorator", Repeat: "Decorator",
-  RetryUntilSuccessful: "Decorator", Timeout: "Decorator",
-  AlwaysSuccess: "Action", AlwaysFailure: "Action", Flipper: "Condition", SubTree: "SubTree",
+  ...Object.fromEntries([
+    "Sequence", "ReactiveSequence", "SequenceWithMemory", "AsyncSequence", "Fallback", "ReactiveFallback",
+    "AsyncFallback", "Parallel", "ParallelAll", "IfThenElse", "WhileDoElse", "TryCatch", ...SWITCHES,
+  ].map(id => [id, "Control"])),
+  ...Object.fromEntries([
+    "Inverter", "ForceSuccess", "ForceFailure", "KeepRunningUntilFailure", "Repeat", "RetryUntilSuccessful",
+    "Timeout", "Delay", "RunOnce", "Precondition", ...LOOPS, "SkipUnlessUpdated", "WaitValueUpdate",
+  ].map(id => [id, "Decorator"])),
+  ...Object.fromEntries(["AlwaysSuccess", "AlwaysFailure", "Script", "SetBlackboard", "UnsetBlackboard", "Sleep",
+                         "WasEntryUpdated"].map(id => [id, "Action"])),
+  ScriptCondition: "Condition", Flipper: "Condition", SubTree: "SubTree",
 };
 export const ALIASES = {
   Selector: "Fallback", Invert: "Inverter", Success: "ForceSuccess", Failure: "ForceFailure",
@@ -26,8 +35,17 @@ export const SYMBOLS = {
   Sequence: "→", ReactiveSequence: "R→", SequenceWithMemory: "→*", Fallback: "?", ReactiveFallback: "R?",
   Parallel: "⇒", Inverter: "!", ForceSuccess: "Success", ForceFailure: "Failure", Repeat: "↻",
   RetryUntilSuccessful: "↻?", Timeout: "⏱", Flipper: "⇔", SubTree: "⊂",
+  AsyncSequence: "A→", AsyncFallback: "A?", ParallelAll: "⇒all", IfThenElse: "if", WhileDoElse: "while",
+  TryCatch: "try", KeepRunningUntilFailure: "↻!", Delay: "⏳", RunOnce: "1×", Precondition: "pre",
+  SkipUnlessUpdated: "Δ?", WaitValueUpdate: "Δ…",
+  ...Object.fromEntries(SWITCHES.map(id => [id, "switch"])), ...Object.fromEntries(LOOPS.map(id => [id, "loop"])),
 };
-const PARAM_PORT = { Repeat: "num_cycles", RetryUntilSuccessful: "num_attempts", Timeout: "msec" };
+// The port a control or decorator shows next to its symbol (as robot_agent/bt/render.py's PARAMS), and its unit.
+const PARAM_PORT = {
+  Repeat: ["num_cycles", ""], RetryUntilSuccessful: ["num_attempts", ""], Timeout: ["msec", " ms"],
+  Delay: ["delay_msec", " ms"], Precondition: ["if", ""], SkipUnlessUpdated: ["entry", ""], WaitValueUpdate: ["entry", ""],
+  ...Object.fromEntries(SWITCHES.map(id => [id, ["variable", ""]])), ...Object.fromEntries(LOOPS.map(id => [id, ["queue", ""]])),
+};
 
 export function svg(tag, attrs = {}, parent = null) {
   const el = document.createElementNS(SVGNS, tag);
@@ -49,9 +67,9 @@ export function viewOf(node) {
     lines = [`${sym} ${node.tree || type}`];
     if (node.name && node.name !== node.tree) lines.push(node.name);
   } else {
-    const portName = PARAM_PORT[type];
+    const [portName, unit] = PARAM_PORT[type] || [null, ""];
     const value = portName ? (node.ports || {})[portName] : undefined;
-    const param = value === undefined ? "" : (type === "Timeout" ? ` ${value} ms` : ` ${value}`);
+    const param = value === undefined ? "" : ` ${value}${unit}`;
     lines = [sym + param];
     if (node.name && node.name !== type) lines.push(node.name);
   }

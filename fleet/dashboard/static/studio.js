@@ -83,7 +83,7 @@ export class Studio {
   isLeaf(node) { const k = this.kindOf(node); return k === "Action" || k === "Condition"; }
 
   scriptable(node) {
-    return this.isLeaf(node) && !["AlwaysSuccess", "AlwaysFailure", "Flipper"].includes(node.id);
+    return this.isLeaf(node) && !BUILTIN_KINDS[canonical(node.id)];  // built-in leaves do their own thing
   }
 
   childrenIndex(graph = this.graph) {
@@ -498,7 +498,7 @@ export class Studio {
         if (!root) throw new SimError("∅ has no child: link a node under the root");
         const trees = Object.fromEntries(json.trees.map(t => [t.id, t.root]));
         const kinds = Object.fromEntries(json.models.map(m => [m.id, m.kind]));
-        sim.rt = new Runtime(root, { trees, kinds, values: sim.values });
+        sim.rt = new Runtime(root, { trees, kinds, values: sim.values, models: this.doc.models });
         sim.sig = sig;
       }
       const rt = sim.rt;
@@ -661,7 +661,7 @@ export class Studio {
     const sections = [
       ["Control", Object.keys(BUILTIN_KINDS).filter(k => BUILTIN_KINDS[k] === "Control")],
       ["Decorator", Object.keys(BUILTIN_KINDS).filter(k => BUILTIN_KINDS[k] === "Decorator")],
-      ["Leaf", ["AlwaysSuccess", "AlwaysFailure", "Flipper"]],
+      ["Leaf", Object.keys(BUILTIN_KINDS).filter(k => BUILTIN_KINDS[k] === "Action" || BUILTIN_KINDS[k] === "Condition")],
       ["This file", this.doc.models.filter(m => m.kind === "Action" || m.kind === "Condition").map(m => m.id)],
       ["SubTree", Object.keys(this.doc.trees).filter(t => t !== this.current).map(t => `SubTree:${t}`)],
     ];

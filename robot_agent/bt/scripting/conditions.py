@@ -57,6 +57,10 @@ class NodeScripts:
         on_success = self.post.get("_onSuccess")
         on_failure = self.post.get("_onFailure")
         always = self.post.get("_post")
+        plain_collect = node.collect
+
+        def collect_self(status: int, out: dict[int, int]) -> None:
+            out[node.id] = status  # a pre-condition decided: nothing below was reached
 
         def execute() -> int:
             result = -1
@@ -75,7 +79,12 @@ class NodeScripts:
                     node.status = IDLE
                     result = SKIPPED
                     break
-            s = inner() if result < 0 else result
+            if result < 0:
+                node.collect = plain_collect
+                s = inner()
+            else:
+                node.collect = collect_self
+                s = result
             if s == SUCCESS:
                 if on_success is not None:
                     on_success(env)

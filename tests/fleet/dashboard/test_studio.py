@@ -11,13 +11,15 @@ import pytest
 
 from fleet.dashboard.studio.model import document_to_json
 from robot_agent import trees
+from robot_agent.bt.errors import BTError
 from robot_agent.bt.simulate import Script, Simulator
-from robot_agent.bt.xml_io import load
+from robot_agent.bt.xml_io import load, loads
 from tests.conftest import REPO, btfleet_cmd, wait_for
 from tests.fleet.dashboard.conftest import screenshot
 
 pytestmark = pytest.mark.e2e
 DATA = Path(__file__).parent / "data"
+BT_DATA = REPO / "tests" / "robot_agent" / "bt" / "data"
 CANVAS = "#studio-canvas"
 
 
@@ -79,7 +81,7 @@ def test_edit_save_validate_export(page, dashboard, tmp_path):
     assert node(page, "IsNotCommitted", 1).get_attribute("data-twin") == "IsNotCommitted"
     # import the GoTo subtree from another file under "Execute" and give it its mandatory port
     node(page, "Execute").click()
-    page.set_input_files("#import-file", str(REPO / "tests" / "bt" / "data" / "lib" / "moves.xml"))
+    page.set_input_files("#import-file", str(BT_DATA / "lib" / "moves.xml"))
     page.wait_for_selector(f'{CANVAS} g.bt-node[data-kind="SubTree"]')
     page.fill("#prop-port-goal", "{target}")
     page.press("#prop-port-goal", "Tab")
@@ -168,9 +170,10 @@ def test_debug_mode_double_click(page, dashboard):
     ("tree", "script", "ticks"),
     [
         (DATA / "every_node.xml", DATA / "every_node.toml", 12),
-        (REPO / "tests" / "bt" / "data" / "mission.xml", REPO / "tests" / "bt" / "data" / "mission.toml", 6),
+        (DATA / "bt_cpp_nodes.xml", DATA / "bt_cpp_nodes.toml", 14),
+        (BT_DATA / "mission.xml", BT_DATA / "mission.toml", 6),
     ],
-    ids=["every-node", "mission"],
+    ids=["every-node", "bt-cpp-nodes", "mission"],
 )
 def test_browser_ticks_match_the_runtime(page, dashboard, tree, script, ticks):
     """The studio's JavaScript interpreter and btfleet's runtime give the same statuses, node by node."""
@@ -190,3 +193,46 @@ def test_browser_ticks_match_the_runtime(page, dashboard, tree, script, ticks):
     assert len(sim.tree.nodes) > 10
     for tick, (want, have) in enumerate(zip(expected, got, strict=True), 1):
         assert have == want, f"tick {tick}"
+
+
+def test_browser_ticks_match_the_runtime_on_random_trees(page, dashboard):
+    """100 random trees of the built-ins (the differential test's generator: scripts, pre/post conditions,
+    interruptible nodes), leaves scripted per tick: the same snapshot in the browser and in btfleet."""
+    import random
+
+    from tests.robot_agent.bt.differential.generate import random_case
+
+    cases = []
+    for seed in range(100):
+        case = random_case(seed)
+        xml = case.xml.replace("</root>", '<TreeNodesModel><Action ID="Leaf"/></TreeNodesModel></root>')
+        rng = random.Random(seed)
+        statuses = ("success", "failure", "running")
+        changes = [
+            {"tick": t, **{n: rng.choice(statuses) for n in case.scripts if rng.random() < 0.4}} for t in range(1, 9)
+        ]
+        data = {"initial": {n: s[0].lower() for n, s in case.scripts.items()}, "change": changes}
+        doc = loads(xml)
+        sim = Simulator(doc, Script.from_dict(data), interval_ms=100)
+        sim.tree.blackboard.set("x", 0)
+        try:
+            expected = [{"root": r.root, "nodes": {str(k): v for k, v in sorted(sim.tree.snapshot().items())}}
+                        for r in sim.run(8)]  # fmt: skip
+        except BTError:
+            continue  # BehaviorTree.CPP throws there too (a skipped condition of WhileDoElse...)
+        script = Script.from_dict(data)
+        js = {
+            "default": script.default,
+            "initial": script.initial,
+            "changes": {str(k): v for k, v in script.changes.items()},
+        }
+        cases.append((seed, document_to_json(doc), js, expected))
+    page.goto(dashboard())
+    got = page.evaluate(
+        "(cases) => cases.map(([seed, doc, script]) => window.btfleet.simulateDocument(doc, script, 8, 100, {x: 0})"
+        ".map(r => ({root: r.root, nodes: r.nodes})))",
+        [c[:3] for c in cases],
+    )
+    assert len(cases) >= 95
+    for (seed, _, _, expected), have in zip(cases, got, strict=True):
+        assert have == expected, f"seed {seed}"
