@@ -102,7 +102,7 @@ def test_a_restarted_world_starts_its_obstacles_at_their_seeded_places_clear_of_
     obstacles only through their scans; a resumed robot is placed clear of the new crowd."""
     before = World(load_map("paper"), seed=5, obstacles=6)
     seeded = before.obstacle_xy.copy()
-    for _ in range(300):  # 60 s: the crowd wanders off
+    for _ in range(300):  # 15 s (dt 0.05): the crowd wanders off
         before.step()
     moved = before.obstacle_xy.copy()
     assert max(math.dist(a, b) for a, b in zip(seeded, moved, strict=True)) > 2.0
