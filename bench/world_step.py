@@ -4,7 +4,8 @@ Measures, in one run, on the built-in ``paper`` map and on Nav2's warehouse map:
 - the world step (command ramp, control bodies aimed with pymunk.batch, physics sub-steps, state read-back,
   batteries, docking, obstacle steering), as thread CPU time per step;
 - the same step with the control bodies set body by body in Python (the peer the batch path replaces);
-- sensing and messages: a 32-ray scan per robot, and building + encoding every robot's RobotState.
+- sensing and messages: a 32-ray scan per robot, batched (``sensors.RayCaster``) against pymunk's query per
+  ray (the peer), and building + encoding every robot's RobotState.
 
 Usage: python bench/world_step.py [--robots 50] [--obstacles 20] [--steps 2000]. Last line: JSON.
 """
@@ -68,21 +69,30 @@ def measure_steps(world: World, steps: int) -> np.ndarray:
     return cpu / 1e6
 
 
-def measure_outputs(world: World, rounds: int) -> tuple[float, float]:
-    """(ms per 50-robot scan round, ms per 50-robot RobotState build + encode incl. scans)."""
+def measure_outputs(world: World, rounds: int) -> tuple[float, float, float]:
+    """(ms per scan round of every robot: batched, pymunk's query per ray (the peer), ms per round of every
+    robot's RobotState build + encode incl. the batched scans). Each round casts afresh (no cached scans)."""
     from world_server import states
 
     n = len(world.robots)
     t0 = time.thread_time_ns()
     for _ in range(rounds):
+        world._scans = None
         for i in range(n):
             world.scan(i)
     scan_ms = (time.thread_time_ns() - t0) / 1e6 / rounds
     t0 = time.thread_time_ns()
     for _ in range(rounds):
         for i in range(n):
+            x, y, th = world.pose[i]
+            world.scanner.scan(world.space, float(x), float(y), float(th), world.robots[i].query_filter)
+    peer_ms = (time.thread_time_ns() - t0) / 1e6 / rounds
+    t0 = time.thread_time_ns()
+    for _ in range(rounds):
+        world._scans = None
+        for i in range(n):
             encode(states.robot_state(world, i))
-    return scan_ms, (time.thread_time_ns() - t0) / 1e6 / rounds
+    return scan_ms, peer_ms, (time.thread_time_ns() - t0) / 1e6 / rounds
 
 
 def stats(ms: np.ndarray) -> dict[str, float]:
@@ -108,13 +118,15 @@ def main() -> None:
         batch = build(World, wmap, args.robots, args.obstacles)
         peer = build(PerBodyWorld, wmap, args.robots, args.obstacles)
         b, p = stats(measure_steps(batch, args.steps)), stats(measure_steps(peer, args.steps))
-        scan_ms, state_ms = measure_outputs(batch, 20)
+        scan_ms, scan_peer_ms, state_ms = measure_outputs(batch, 20)
         row = {
             "static_shapes": len(batch.static_shapes),
             "step": b,
             "step_per_body_peer": p,
             "peer_over_batch": round(p["mean_ms"] / b["mean_ms"], 2),
             "scan_all_robots_ms": round(scan_ms, 3),
+            "scan_pymunk_peer_ms": round(scan_peer_ms, 3),
+            "scan_peer_over_batch": round(scan_peer_ms / scan_ms, 2),
             "states_all_robots_ms": round(state_ms, 3),
             "goal_met": b["mean_ms"] <= 0.5,
         }
@@ -122,7 +134,8 @@ def main() -> None:
         print(
             f"{name}: step mean {b['mean_ms']:.3f} ms (p50 {b['p50_ms']:.3f}, p99 {b['p99_ms']:.3f}); "
             f"per-body peer {p['mean_ms']:.3f} ms ({row['peer_over_batch']}x); "
-            f"scans {scan_ms:.2f} ms, states+encode {state_ms:.2f} ms per round of {args.robots} robots; "
+            f"scans {scan_ms:.2f} ms batched vs {scan_peer_ms:.2f} ms by pymunk queries "
+            f"({row['scan_peer_over_batch']}x), states+encode {state_ms:.2f} ms per round of {args.robots} robots; "
             f"{row['static_shapes']} static shapes"
         )
     print(json.dumps(result))

@@ -37,7 +37,7 @@ from .bodies import (
 from .maps import WorldMap, ZoneSpec
 from .obstacles import Crowd
 from .params import Params
-from .sensors import CollisionLog, Scanner
+from .sensors import CollisionLog, RayCaster, Scanner
 
 log = logging.getLogger("btfleet.world")
 
@@ -75,6 +75,9 @@ class World:
         self.drive = Drive()
         self.battery = BatteryBank(self.params.battery)
         self.scanner = Scanner(self.params.sensors)
+        #: Every robot's rays, cast together once per step (``scan``).
+        self.caster = RayCaster(self.scanner, self.static_shapes)
+        self._scans: tuple[tuple, np.ndarray] | None = None
         self.collisions = CollisionLog()
         #: For each new contact in ``collisions.new``: whether the robot itself was driving (not standing).
         self._contact_moving: list[bool] = []
@@ -353,8 +356,15 @@ class World:
         return events
 
     def scan(self, index: int):
-        x, y, th = self.pose[index]
-        return self.scanner.scan(self.space, float(x), float(y), float(th), self.robots[index].query_filter)
+        """Robot ``index``'s range scan now: the rays of every robot are cast together, once per step and
+        pose (``sensors.RayCaster``, Chipmunk's query rules in numpy)."""
+        key = (self.steps, self.pose.tobytes())
+        if self._scans is None or self._scans[0] != key:
+            circles = np.vstack([self.pose[:, :2], self.obstacle_xy.reshape(-1, 2)])
+            radii = np.array([r.shape.radius for r in self.robots] + [s.radius for s in self.crowd.shapes], float)
+            owner = np.concatenate([np.arange(len(self.robots)), np.full(len(self.crowd.shapes), -1)])
+            self._scans = (key, self.caster.ranges(self.pose, circles, radii, owner))
+        return self.scanner.message(self._scans[1][index].tolist())
 
 
 def _convex_parts(poly: list[tuple[float, float]]) -> list[list[tuple[float, float]]]:
