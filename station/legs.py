@@ -82,7 +82,7 @@ class LegPlanner:
         sa, sb = self._snap(a), self._snap(b)
         if sa is None or sb is None:
             return None
-        dist = self._field([sb])
+        dist = self._field([sb], stop=sa)
         if not math.isfinite(dist[sa]):
             return None
         return self._leg_of(self._walk(dist, sa, towards=sb), a, b)
@@ -127,11 +127,12 @@ class LegPlanner:
             return None
         return (int(rr[j]) + r0 + 1) * W + int(cc[j]) + c0 + 1
 
-    def _field(self, sources: list[int]) -> np.ndarray:
+    def _field(self, sources: list[int], stop: int | None = None) -> np.ndarray:
         """Distances (cells) from the nearest of ``sources`` (flat padded indices): a bucket Dijkstra.
 
         Bucket k holds the cells whose distance lies in [k, k+1); every step costs at least 1, so they are
-        final when bucket k comes up, and each is expanded once, in one set of numpy calls per bucket."""
+        final when bucket k comes up, and each is expanded once, in one set of numpy calls per bucket.
+        With ``stop`` the sweep ends once that cell is final (the walk from it only needs cells nearer)."""
         dist = np.full(self.free.size, np.inf)
         src = np.array(sources, dtype=np.int64)
         dist[src] = 0.0
@@ -151,6 +152,8 @@ class LegPlanner:
                 tag[cur] = order
                 cur = cur[tag[cur] == order]
             done[cur] = True
+            if stop is not None and done[stop]:
+                break
             nb = cur[:, None] + self.offsets
             cost = dist[cur][:, None] + self.costs
             better = self.ok[cur] & (cost < dist[nb])
