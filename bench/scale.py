@@ -1,16 +1,17 @@
-"""Fleet scale and speed: start-up of 20 robots, lockstep speed for 1-50 robots, 50 robots to completion.
+"""Fleet scale and speed: start-up of 20 robots, the lockstep bid burst for 1-100 robots, a fleet to completion.
 
 Every figure comes from a real ``btfleet run`` (router, world, stations, robots as OS processes) and its
 ``summary.json``:
 
 - start-up: wall seconds from spawning 20 robots to all 20 registered with the world (goal <= 5 s);
-- lockstep speed: simulated over wall seconds while running, for 1, 5, 10, 20 and 50 robots with 3
-  tasks each on ``paper`` (goal >= 50x for 10 robots and 30 tasks), capped at ``--sim-s`` simulated
-  seconds each;
-- completion: 50 robots, 5 stations, one task each, run until every task is completed.
+- the bid burst (lockstep speed): simulated over wall seconds while running, for 1, 5, 10, 20, 50 (and
+  100) robots with 3 tasks each on ``paper`` (2 stations from 20 robots, 5 from 50, 10 from 100; goal >= 5x
+  for 50 robots and 150 tasks), capped at ``--sim-s`` simulated seconds each: every task is announced in
+  them, so every robot bids on every one; the robots' CPU seconds are the cost of the burst;
+- completion: ``--completion R,S`` (50 robots, 5 stations), one task each, run until every task is completed.
 
-Usage: ``python bench/scale.py [--sizes 1,5,10,20,50] [--sim-s 60] [--no-completion]``. The last line
-is JSON.
+Usage: ``python bench/scale.py [--sizes 1,5,10,20,50,100] [--sim-s 60] [--no-completion] [--completion 100,10]``.
+The last line is JSON.
 """
 
 from __future__ import annotations
@@ -46,7 +47,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sizes", default="1,5,10,20,50")
     ap.add_argument("--sim-s", type=float, default=60.0, help="simulated seconds per speed run")
-    ap.add_argument("--no-completion", action="store_true", help="skip the 50-robot run to completion")
+    ap.add_argument("--no-completion", action="store_true", help="skip the run to completion")
+    ap.add_argument("--completion", default="50,5", help="robots,stations of the run to completion (one task each)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--smoke", action="store_true", help="2 robots for 5 simulated seconds, no completion run")
     a = ap.parse_args()
@@ -79,7 +81,7 @@ def main() -> None:
                 f"{a.sim_s:g}",
             ]
             if n >= 20:
-                args += ["--stations", "5" if n >= 50 else "2"]
+                args += ["--stations", "10" if n >= 100 else "5" if n >= 50 else "2"]
             code, s, wall = btfleet_run(tmp / f"speed{n}", *args)
             cpu = s["wall"].get("cpu_s", {})
             robots_cpu = sum(v for k, v in cpu.items() if k.startswith("robot@"))
@@ -88,6 +90,7 @@ def main() -> None:
                 "sim_s": s["sim_time_s"],
                 "tasks": s["tasks"]["total"],
                 "completed": s["tasks"]["completed"],
+                "robot_cpu_s_mean": round(robots_cpu / n, 2),
                 "cpu_s": {
                     "robots": round(robots_cpu, 1),
                     "world": cpu.get("world"),
@@ -105,13 +108,17 @@ def main() -> None:
 
         # 3. Fifty robots, five stations, to completion.
         if not a.no_completion:
-            code, s, wall = btfleet_run(tmp / "fifty", "--robots", "50", "--stations", "5", "--tasks-per-robot", "1",
-                                        "--seed", str(a.seed), "--sim-time-limit", "3600")  # fmt: skip
+            nr, ns = a.completion.split(",")
+            code, s, wall = btfleet_run(tmp / "completion", "--robots", nr, "--stations", ns, "--tasks-per-robot", "1",
+                                        "--seed", str(a.seed), "--sim-time-limit", "3600", timeout=7200)  # fmt: skip
             t = s["tasks"]
-            out["fifty_robots"] = {"exit": code, "tasks": t, "makespan_s": s["makespan_s"], "wall_s": round(wall, 1),
-                                   "sim_over_wall": s["sim_over_wall"], "ended": s["ended"],
-                                   "collisions": s["collisions"], "help_calls": s["help_calls"]}  # fmt: skip
-            print(f"50 robots, 5 stations: {t['completed']}/{t['total']} completed, {t['failed']} failed, "
+            rss = max(v or 0 for v in s["robot_peak_rss_mb"].values())
+            out["completion"] = {"robots": int(nr), "stations": int(ns), "exit": code, "tasks": t,
+                                 "makespan_s": s["makespan_s"], "wall_s": round(wall, 1),
+                                 "sim_over_wall": s["sim_over_wall"], "ended": s["ended"],
+                                 "collisions": s["collisions"], "help_calls": s["help_calls"],
+                                 "robot_peak_rss_mb_max": rss}  # fmt: skip
+            print(f"{nr} robots, {ns} stations: {t['completed']}/{t['total']} completed, {t['failed']} failed, "
                   f"{t['lost']} lost; makespan {s['makespan_s']:.0f} sim s in {wall:.0f} s wall ({s['ended']})",
                   flush=True)  # fmt: skip
     print(json.dumps(out))

@@ -4,7 +4,8 @@ Each size runs twice with the same random seed (``btfleet run --sim-time-limit``
 of the two runs' CPU seconds per process, over the difference of their simulated seconds, is the cost of a
 simulated second once everything has started and the first auctions are over (start-up, the map and the
 planner's warm-up cancel out). The steady speed is the difference of simulated over the difference of wall
-seconds. CPU seconds are less sensitive to the load of a shared machine than wall seconds.
+seconds. CPU seconds are less sensitive to the load of a shared machine than wall seconds. One robot's CPU per
+step is the robots' CPU difference over the robots and the steps between the two runs (0.2 s steps).
 
 Usage: ``python bench/step.py [--sizes 1,3,10] [--short 20] [--long 80] [--seed 1] [--tasks-per-robot 3]``.
 The last line is JSON.
@@ -22,6 +23,8 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 ROLES = ("robots", "world", "stations", "router", "runner")
+#: The world's step (simulated seconds): ``btfleet run``'s default scenario.
+DT = 0.2
 
 
 def run(out: Path, robots: int, limit: float, seed: int, tasks: int) -> dict:
@@ -64,13 +67,17 @@ def main() -> None:
             c0, c1 = by_role(s0), by_role(s1)
             per = {r: round((c1[r] - c0[r]) / sim, 4) for r in ROLES}
             per["total"] = round(sum(per.values()), 4)
+            # One robot's CPU per world step (the scenario's dt, 0.2 s): the figure the step goals are about.
+            robot_step_ms = 1e3 * (c1["robots"] - c0["robots"]) / n / (sim / DT)
             # Wall seconds of the run itself (last registration to stop), which leave start-up out.
             rw0, rw1 = (s["sim_time_s"] / s["sim_over_wall"] for s in (s0, s1))
             steady = sim / (rw1 - rw0) if rw1 > rw0 else 0.0
-            out["sizes"][n] = {"cpu_s_per_sim_s": per, "steady_sim_over_wall": round(steady, 2),
-                               "sim_over_wall_long": s1["sim_over_wall"], "sim_s": sim}  # fmt: skip
+            out["sizes"][n] = {"cpu_s_per_sim_s": per, "robot_cpu_ms_per_step": round(robot_step_ms, 3),
+                               "steady_sim_over_wall": round(steady, 2), "sim_over_wall_long": s1["sim_over_wall"],
+                               "sim_s": sim}  # fmt: skip
             costs = ", ".join(f"{r} {v:.3f}" for r, v in per.items())
-            print(f"{n:>2} robots: CPU s per simulated s {costs}; steady {steady:.1f}x real time "
+            print(f"{n:>2} robots: CPU s per simulated s {costs}; one robot {robot_step_ms:.2f} ms CPU per step; "
+                  f"steady {steady:.1f}x real time "
                   f"(whole long run {s1['sim_over_wall']:.1f}x)", flush=True)  # fmt: skip
     out["load_avg_1m_at_end"] = round(os.getloadavg()[0], 2)
     print(json.dumps(out))
