@@ -384,8 +384,7 @@ class WorldServer:
         world = self.world
         taken = self.owners.refusal(msg.robot, msg.instance)
         if taken:
-            log.warning("registration of %s refused: %s", msg.robot, taken)
-            self._event(WorldEventKind.REJECTED, msg.robot, detail=taken)
+            self._reject(msg.robot, "duplicate id", taken)  # counted like every refused input
             return RegistrationReply(robot=msg.robot, accepted=False, error=taken, field="robot")
         self.owners.registered(msg.robot, msg.instance)
         robot = world.by_id.get(msg.robot)

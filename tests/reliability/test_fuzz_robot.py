@@ -29,7 +29,7 @@ RSS_SLACK_KB = 10_000 if N <= 1000 else 16_000
 EXPECTED = {
     "world/clock", "world/state", "station/announce", "robot/announce", "station/award", "robot/award",
     "robot/bid", "robot/ack", "robot/transfer", "robot/transfer_ack", "station/task_status", "robot/task_status",
-    "station/dock", "station/info", "robot/bt_tree?",
+    "station/dock", "station/info", "robot/intent", "robot/bt_tree?",
 }  # fmt: skip
 
 
