@@ -167,14 +167,14 @@ def certificate_name_of(role: str, id_: str) -> str:
 def check_certificate(settings: TransportSettings, role: str, id_: str) -> None:
     """Refuse a process whose configured TLS certificate names someone else: the router would grant it
     that identity's rights, and the mistake would show only at the first denied put."""
-    import ssl
-
     fields = ("connect_certificate",) if settings.mode == "client" else ("connect_certificate", "listen_certificate")
     cfg = settings._base_config() if settings.config_file else None
     for name in fields if cfg is not None else ():
         path = json.loads(cfg.get_json(f"transport/link/tls/{name}") or "null")
         if not path:
             continue
+        import ssl  # only with a certificate: OpenSSL is 3 MB of every process's resident set
+
         try:  # CPython's own PEM decoder (what getpeercert uses): no extra dependency in every process
             subject = ssl._ssl._test_decode_cert(path)["subject"]  # type: ignore[attr-defined]
         except (OSError, ssl.SSLError, ValueError, KeyError) as exc:

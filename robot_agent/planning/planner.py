@@ -22,7 +22,7 @@ from .fields import FieldCache
 from .grid import GridMap
 from .inflate import disk_offsets, inflate
 from .legs import leg_of
-from .search import SQRT2, SearchGrid
+from .search import SQRT2, SearchGrid, release_scratch
 from .smooth import segment_clear, string_pull
 
 Point = tuple[float, float]
@@ -118,6 +118,7 @@ class Planner:
         if s is None or g is None:
             return None
         found = search.shortest_path(s, g, focus=self.focus)
+        release_scratch()
         if found is None:
             return None
         length, cells = found

@@ -53,6 +53,18 @@ class _Scratch:
             cls._pool[n] = cls(n)
         return cls._pool[n]
 
+    @classmethod
+    def release(cls) -> None:
+        """Hand the arrays back (7 MB on a 500 x 500 grid): bids no longer search, only the driver does, a
+        few times per task, so keeping them resident would only raise the robot's peak when a distance
+        field is swept (``leg_from``) on top of them."""
+        cls._pool.clear()
+
+
+def release_scratch() -> None:
+    """Free the searches' arrays until the next search (``_Scratch.release``)."""
+    _Scratch.release()
+
 
 class SearchGrid:
     """Precomputed move table of one free/blocked grid (row 0 at the bottom)."""
