@@ -39,7 +39,11 @@ def build(
     max_wakeups: int = 1000,
     wake_up: bool = True,
 ) -> Tree:
-    """A ``Tree`` for ``tree_id`` (default: the main tree); raises ``TreeFileError`` listing every problem."""
+    """A ``Tree`` for ``tree_id`` (default: the main tree); raises ``TreeFileError`` listing every problem.
+
+    Long because its node, leaf and SubTree makers are closures over one build's registry, scopes and twin
+    groups (each maker is short).
+    """
     problems = check(doc, registry)
     main = tree_id or doc.main_tree
     if main not in doc.trees:

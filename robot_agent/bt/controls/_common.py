@@ -30,6 +30,9 @@ from ..status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS
 def chain_ticks(passing: int, deciding: int) -> tuple[Callable, Callable, Callable]:
     """The memory, reactive and interruptible ticks of a chain whose children move on with ``passing``.
 
+    Long on purpose: it holds the three loops (each well under 80 lines), so that every family gets its
+    own copies with ``passing`` and ``deciding`` bound as closure constants.
+
     The node's status is stored where it returns (RUNNING for SKIPPED too: BehaviorTree.CPP sets RUNNING
     when the tick starts and does not store SKIPPED); nothing reads it during the tick.
     """
