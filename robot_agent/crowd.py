@@ -10,8 +10,9 @@
   before it touches anything straight ahead (behind, when reversing): a static point, a tracked thing, or a
   neighbour, which is itself braking (its own stopping distance is shared out, reciprocally). Whatever the
   sampler chose, the robot never drives into something it sees. A tracked thing that walks at the robot
-  and would reach it before the robot could get away makes it stop (a protective stop): people and carts
-  do not avoid robots, and being walked into standing is better than driving into someone.
+  and will reach it within the latency + 0.3 s, when no move escapes it any more, makes it stop (a
+  protective stop): people and carts do not avoid robots, and being walked into standing is better than
+  driving into someone.
 
 All of it is plain computation on the step's pose, scan, intents and simulated time: deterministic.
 """
@@ -220,11 +221,12 @@ def shield(cmd: tuple[float, float], current_v: float, static: np.ndarray, mover
 
 
 def _protective_stop(current_v: float, movers: np.ndarray, max_acc: float, latency_s: float) -> bool:
-    """Whether a tracked thing (a person, a cart: it does not avoid) will touch the robot sooner than the robot
-    could get out of its way: then the robot stops rather than be hit while driving (it turns, if it wants)."""
+    """Whether a tracked thing (a person, a cart: it does not avoid) will touch the robot within the latency and
+    0.3 s, when no move escapes it any more: then the robot stops rather than be hit while driving (it turns,
+    if it wants). Earlier, the sampler's side-step beats standing (``tests/robot_agent/test_avoid_moving.py``)."""
     if movers.shape[0] == 0:
         return False
-    soon = abs(current_v) / max_acc + latency_s + 0.5
+    soon = latency_s + 0.3  # only what no move can escape any more: earlier, side-stepping beats standing
     for x, y, vx, vy, contact in movers:
         if math.hypot(vx, vy) < 0.1:
             continue  # a thing standing is the sampler's and the straight-ahead check's to keep clear of
