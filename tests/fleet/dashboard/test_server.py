@@ -57,7 +57,7 @@ def test_loopback_guard_studio_api_and_listen_only(dashboard, router_endpoint, f
     status, body, _ = get(url + "studio/api/parse", {}, bad.encode())
     assert status == 200
     assert [p["text"] for p in json.loads(body)["problems"]] == [
-        "studio.xml:1: control node 'Sequence' needs at least one child"
+        "studio.xml:1: control node 'Sequence' needs at least one child, it has 0"
     ]
     status, body, _ = get(url + "studio/api/xml", {}, json.dumps({"doc": {"trees": "x"}}).encode())
     assert "trees: the document needs at least one tree" in json.loads(body)["problems"][0]["message"]
