@@ -31,11 +31,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from protocol.messages import PathLeg, TaskLegs  # noqa: E402
 from robot_agent.cid.bidding import compute_bid  # noqa: E402
 from robot_agent.cid.inference import packaged  # noqa: E402
 from robot_agent.planning import GridMap, Planner, load_ros_map  # noqa: E402
 from robot_agent.planning.fields import FieldCache  # noqa: E402
-from robot_agent.robot_cid import _StaticPlans  # noqa: E402
+from robot_agent.robot_cid import RobotCID, _StaticPlans  # noqa: E402
 
 
 def test_map(seed: int = 0) -> GridMap:
@@ -137,6 +138,24 @@ def bench_map(name: str, grid: GridMap, stations: dict[str, tuple[float, float]]
             compute_bid(model, _StaticPlans(planner), position=robot, battery=80.0, speed=0.3, start=a, goal=b)
             wall_s.append(time.perf_counter() - t0)
             cpu_s.append(time.process_time() - c0)
+    # Bids with the task's legs announced (as stations send them): the robot reads its leg to each task's start
+    # off one distance field from its own position, swept once for all of them (timed apart).
+    cid = RobotCID(planner, default_speed=0.3)
+    legs = []
+    for _a, b, plan in done[:pairs]:
+        home = planner.nearest_station(b)
+        task, back = PathLeg(d=plan.d, np=plan.np), PathLeg(d=home.plan.d, np=home.plan.np)
+        legs.append(TaskLegs(task=task, home=back, station=home.station, inflation_m=planner.inflation,
+                             resolution_m=planner.resolution))  # fmt: skip
+    robot = planner.map.center_of(*free[rng.integers(len(free))])
+    c0 = time.process_time()
+    planner.leg_from(robot, done[0][0])
+    own_field_cpu = time.process_time() - c0
+    leg_cpu = []
+    for (a, b, _), lg in zip(done[:pairs], legs, strict=True):
+        c0 = time.process_time()
+        cid.bid(robot, 80.0, a, b, (), legs=lg)
+        leg_cpu.append(time.process_time() - c0)
     # The peer on the first few pairs (it takes about a second each).
     inflated_free = ~planner.static_blocked
     ours, theirs = [], []
@@ -171,6 +190,9 @@ def bench_map(name: str, grid: GridMap, stations: dict[str, tuple[float, float]]
         "bid_warm_ms_p50": round(1e3 * float(np.median(warm_times)), 2),
         "bid_warm_ms_p95": round(1e3 * p95(warm_times), 2),
         "bid_warm_cpu_ms_p95": round(1e3 * p95(warm_cpu), 2),
+        "own_field_cpu_ms": round(1e3 * own_field_cpu, 2),
+        "bid_with_legs_cpu_ms_p50": round(1e3 * float(np.median(leg_cpu)), 2),
+        "bid_with_legs_cpu_ms_p95": round(1e3 * p95(leg_cpu), 2),
         "peer_textbook_astar_ms_mean": round(1e3 * float(np.mean(theirs)), 1),
         "ours_on_peer_pairs_ms_mean": round(1e3 * float(np.mean(ours)), 2),
         "speedup_vs_textbook": round(float(np.mean(theirs)) / float(np.mean(ours)), 1),
@@ -195,7 +217,9 @@ def main() -> None:
             f"{r['map']:10s} grid {r['grid']}  plan p50 {r['plan_ms_p50']} ms  p95 {r['plan_ms_p95']} ms  "
             f"(cpu {r['plan_cpu_ms_p95']}; cross-map p95 {r['cross_map_ms_p95']} ms, n={r['cross_map_pairs']})  "
             f"bid p95 cold {r['bid_ms_p95']} ms (cpu {r['bid_cpu_ms_p95']}) warm {r['bid_warm_ms_p95']} ms "
-            f"(cpu {r['bid_warm_cpu_ms_p95']})  textbook A* {r['peer_textbook_astar_ms_mean']} ms vs ours "
+            f"(cpu {r['bid_warm_cpu_ms_p95']})  with announced legs: cpu p50 {r['bid_with_legs_cpu_ms_p50']} ms "
+            f"p95 {r['bid_with_legs_cpu_ms_p95']} ms after one own field ({r['own_field_cpu_ms']} ms)  "
+            f"textbook A* {r['peer_textbook_astar_ms_mean']} ms vs ours "
             f"{r['ours_on_peer_pairs_ms_mean']} ms"
         )
     goals = {"plan_ms_p95": 50.0, "bid_ms_p95": 100.0}
