@@ -208,7 +208,7 @@ def _bad_trees(tmp: Path) -> dict[str, Path]:
             '<root BTCPP_format="4"><BehaviorTree ID="M"><AlwaysSuccess name="&l8;"/></BehaviorTree></root>'
         ).encode(),
         "unknown.xml": b'<root BTCPP_format="4"><BehaviorTree ID="M"><Fly/></BehaviorTree></root>',
-        "version.xml": b'<root BTCPP_format="3"><BehaviorTree ID="M"><AlwaysSuccess/></BehaviorTree></root>',
+        "version.xml": b'<root BTCPP_format="2"><BehaviorTree ID="M"><AlwaysSuccess/></BehaviorTree></root>',
     }
     out = {}
     for name, data in texts.items():
@@ -224,7 +224,7 @@ TREE_CASES = {
     "deep.xml": "elements nested deeper than 200 levels",
     "laughs.xml": "amplification",
     "unknown.xml": "Fly",
-    "version.xml": "BTCPP_format '3' is not supported",
+    "version.xml": "BTCPP_format '2' is not supported",
 }
 
 
