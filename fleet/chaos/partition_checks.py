@@ -208,12 +208,15 @@ def holds(logs: dict[str, str]) -> dict[str, list[dict[str, Any]]]:
     return out
 
 
-def _holder_at(audit, task: str, robot: str, t: float) -> bool:
+def _holder_at(audit, task: str, robot: str, t: float, *, completed: bool = False) -> bool:
+    """Whether the record named ``robot`` the task's holder at ``t``; with ``completed``, its completion by
+    that robot counts too (the station records a completion at the report's own simulated time)."""
     state = None
     for e in audit:
         if e["task_id"] == task and e["t"] <= t:
             state = (e["state"], e.get("robot"))
-    return state is not None and state[0] in HELD and state[1] == robot
+    named = HELD + (("completed",) if completed else ())
+    return state is not None and state[0] in named and state[1] == robot
 
 
 def _committed_at(samples: list[tuple[float, str | None]], t: float) -> str | None:
@@ -248,7 +251,7 @@ def _partitioned_hold(run, chaos, reports: list[Report], logs, audit) -> Invaria
                     problems.append(f"{robot} advanced {task} while on hold: t={later[0].t:.1f}")
                 continue
             answered_first += 1
-            stray = [r for r in later if not _holder_at(audit, task, robot, r.t)]
+            stray = [r for r in later if not _holder_at(audit, task, robot, r.t, completed=True)]
             if stray:
                 problems.append(f"{robot} advanced {task} at t={stray[0].t:.1f} after the outage ({down:.1f}-"
                                 f"{up:.1f}) without a hold, and the record did not name it")  # fmt: skip
