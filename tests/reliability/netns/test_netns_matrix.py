@@ -10,11 +10,13 @@ simulated seconds are a known share of wall time; the long partition runs faster
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 from pathlib import Path
 
 import pytest
 
+from fleet.chaos.hosts import FLAP_EVERY_S
 from tests.conftest import btfleet_cmd
 
 SCENARIO = Path(__file__).parent.parent / "scenarios" / "chaos-ci.toml"
@@ -68,7 +70,9 @@ def check_cell(result: dict, faults: str) -> None:
         assert abs(outage["to"] - outage["from"] - seconds) < 1.0, outage
         assert all(c["converged_s"] is not None for c in result["convergence"]), result["convergence"]
     if faults.startswith("flap"):
-        assert kinds.count("link-down") >= 5 and kinds.count("link-up") == kinds.count("link-down"), kinds
+        window = float(faults.rsplit(":", 1)[1])  # down for FLAP_DOWN_S at the start of every FLAP_EVERY_S
+        flaps = math.ceil(window / FLAP_EVERY_S)
+        assert kinds.count("link-down") == flaps and kinds.count("link-up") == flaps, kinds
         assert all(0.5 <= o["to"] - o["from"] <= 2.0 for o in result["outages"]), result["outages"]
     if faults.startswith("link-loss"):
         over = [f for f in result["injected"] if f["fault"] == "link-loss-over"]
@@ -87,16 +91,7 @@ def table_line(cell: str, faults: str, speed: float, result: dict, transport: st
             f"{result['sim_time_s']} s | {result['wall_s']} s |")  # fmt: skip
 
 
-#: Cells that have not yet passed at these settings on this project's machines (measured under load 8-90 by
-#: other jobs): `make test` leaves them out (marker ``netns_pending``) until a quiet run has passed them;
-#: ``pytest -m netns_pending tests/reliability/netns`` runs them.
-PENDING = {("loss-30pct-b-to-a", "tls"), ("delay-200ms-jitter-50ms", "tcp"), ("delay-200ms-jitter-50ms", "tls"),
-           ("flapping-1s-every-5s", "tcp"), ("flapping-1s-every-5s", "tls")}  # fmt: skip
-_PARAMS = [
-    pytest.param(cell, transport, marks=[pytest.mark.netns_pending] if (cell, transport) in PENDING else [])
-    for cell in CELLS
-    for transport in ("tcp", "tls")
-]
+_PARAMS = [(cell, transport) for cell in CELLS for transport in ("tcp", "tls")]
 
 
 @pytest.mark.e2e

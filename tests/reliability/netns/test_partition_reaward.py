@@ -20,7 +20,6 @@ FAULTS = "partition:b@15:30"
 @pytest.mark.e2e
 @pytest.mark.slow
 @pytest.mark.netns
-@pytest.mark.netns_pending  # not yet passed at these settings (see test_netns_matrix.PENDING)
 @pytest.mark.timeout(480)
 def test_a_robot_cut_off_never_completes_a_task_its_station_gave_to_another(netns_ok, tmp_path):
     out = tmp_path / "results"
