@@ -80,13 +80,17 @@ class StationServer:
 
     def __init__(self, config: StationConfig, settings: TransportSettings) -> None:
         self.cfg = config
-        self.store = Store(config.db, config.id, config.sync)
+        self.node = Node(settings, config.fleet, "station", config.id)  # first: no database without a router
+        try:
+            self.store = Store(config.db, config.id, config.sync)
+        except Exception:
+            self.node.close()
+            raise
         self.auction = Auctioneer(config.id, config.auction, self.store.tasks())
         self.help = HelpDesk(self.store.help_calls())
         self.docks = Docks(config.id, ring(config.pose, config.docks), self.store.docks())
         self.docks.set_spots(waiting_spots(None, config.pose, self.docks.positions))  # the map's, once it answers
         self.area: Area | None = Area(config.bounds) if config.bounds else None
-        self.node = Node(settings, config.fleet, "station", config.id)
         self.clock: Clock | None = None
         #: Lockstep: this station's StepDone reports.
         self.steps = Participant(self.node, config.id, "station")

@@ -58,6 +58,12 @@ class Store:
             raise StoreError(f"unknown sync mode {sync!r}: use FULL or NORMAL")
         self.path = str(path)
         self.station = station
+        if self.path != ":memory:":
+            try:  # a default path lies in the fleet's data directory, which may not exist yet
+                Path(self.path).parent.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                where = Path(self.path).parent
+                raise StoreError(f"cannot create {where} for station database {self.path}: {exc.strerror}") from None
         try:
             self.db = sqlite3.connect(self.path, isolation_level=None, check_same_thread=False)
             if self.path != ":memory:":

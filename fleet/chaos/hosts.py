@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -144,7 +145,8 @@ def tls_configs(out: Path, topo: Topology, plan: HostsPlan) -> Path:
     routers = [f"router-{h}" for h in plan.names()[1:]]
     subprocess.run(["bash", str(REPO / "deploy/certs/make-test-certs.sh"), str(certs), *routers], check=True,
                    capture_output=True, timeout=120, env=env)  # fmt: skip
-    text = (REPO / "deploy/zenoh-router.json5").read_text().replace('"deploy/certs/', f'"{certs}/')
+    text = members_with((REPO / "deploy/zenoh-router.json5").read_text(), ["router-a", *routers])
+    text = text.replace('"deploy/certs/', f'"{certs}/')
     (out / "router-a.json5").write_text(text)
     for name in routers:
         mine = text.replace(f'connect_certificate: "{certs}/router.pem"', f'connect_certificate: "{certs}/{name}.pem"')
@@ -152,6 +154,17 @@ def tls_configs(out: Path, topo: Topology, plan: HostsPlan) -> Path:
                             f'connect_private_key: "{certs}/{name}-key.pem"')  # fmt: skip
         (out / f"{name}.json5").write_text(mine)
     return out
+
+
+def members_with(config: str, names: list[str]) -> str:
+    """The router configuration with ``names`` added to its TLS members' common names: the packaged file
+    lists routers A and B, and a third host's router must be a member too, or its robots only observe."""
+    found = re.search(r"cert_common_names: \[([^\]]*)\]", config)
+    if found is None:
+        raise ValueError("deploy/zenoh-router.json5 has no cert_common_names list for the TLS members")
+    have = [n.strip().strip('"') for n in found.group(1).split(",") if n.strip()]
+    listed = ", ".join(f'"{n}"' for n in have + [n for n in names if n not in have])
+    return config.replace(found.group(0), f"cert_common_names: [{listed}]")
 
 
 def robot_ids(sc) -> list[str]:
