@@ -11,7 +11,7 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, NoReturn
 
 import typer
 
@@ -53,13 +53,38 @@ def chaos(
     ] = None,
 ) -> None:
     """Run a fleet with faults from a seeded schedule; print whether every invariant held."""
-    from fleet.chaos.harness import run_once
+    plan, base, out = _checked(scenario, faults, seed, results_dir, soak, sim_time_limit, hosts, tls, speed)
+
+    def say(text: str) -> None:
+        typer.echo(text)
+
+    say(f"chaos: {base.name}, seed {base.seed}, faults: {faults if hosts else plan}")
+    runs = _runs(base, out, faults, plan, soak, hosts, tls, say)
+    figures = _figures(runs, plan, soak)
+    if soak:
+        (out / "soak.json").write_text(json.dumps(figures, indent=2) + "\n")
+        say(
+            f"soak: {figures['runs']} run(s), {figures['tasks_completed']}/{figures['tasks']} tasks completed, "
+            f"{figures['faults_injected']} fault(s) injected, every invariant held in "
+            f"{figures['runs_all_held']}/{figures['runs']} run(s)"
+        )
+    say(json.dumps(figures))
+    sys.stdout.flush()
+    raise typer.Exit(0 if all(r["held"] for r in runs) else 1)
+
+
+def _fail(text: str) -> NoReturn:
+    typer.echo(f"error: {text}", err=True)
+    raise typer.Exit(2)
+
+
+def _checked(scenario, faults, seed, results_dir, soak, sim_time_limit, hosts, tls, speed):
+    """The fault plan, the scenario and the results directory, every option checked before anything starts."""
     from fleet.chaos.plan import FaultSpecError, parse_spec
     from fleet.run.scenario import ScenarioError, load, with_overrides
 
     if hosts not in (0, 2, 3) or (tls and not hosts):
-        typer.echo(f"error: --hosts {hosts}{' --tls' if tls else ''}: give --hosts 2 or 3 (--tls needs it)", err=True)
-        raise typer.Exit(2)
+        _fail(f"--hosts {hosts}{' --tls' if tls else ''}: give --hosts 2 or 3 (--tls needs it)")
     clock = {"clock": "free", "speed": speed} if speed is not None else {}
     try:
         if hosts:
@@ -70,28 +95,27 @@ def chaos(
             plan = parse_spec(faults)
         base = with_overrides(load(scenario), seed=seed, sim_time_limit_s=sim_time_limit, **clock)
     except (FaultSpecError, ScenarioError) as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from None
+        _fail(str(exc))
     if hosts:
         from fleet.chaos.netns import NetnsError, require
 
         try:
             require(nft="link-loss" in faults)
         except NetnsError as exc:
-            typer.echo(f"error: --hosts: {exc}", err=True)
-            raise typer.Exit(2) from None
+            _fail(f"--hosts: {exc}")
     if not 0 <= soak <= 24 * 60:
-        typer.echo(f"error: --soak {soak:g}: give 0..1440 minutes", err=True)
-        raise typer.Exit(2)
+        _fail(f"--soak {soak:g}: give 0..1440 minutes")
     out = (results_dir or Path("runs") / f"chaos-{time.strftime('%Y%m%d-%H%M%S')}").resolve()
     if out.exists() and any(out.iterdir()):
-        typer.echo(f"error: --results {out}: the directory is not empty", err=True)
-        raise typer.Exit(2)
+        _fail(f"--results {out}: the directory is not empty")
+    return plan, base, out
 
-    def say(text: str) -> None:
-        typer.echo(text)
 
-    say(f"chaos: {base.name}, seed {base.seed}, faults: {faults if hosts else plan}")
+def _runs(base, out: Path, faults: str, plan, soak: float, hosts: int, tls: bool, say) -> list[dict]:
+    """One run, or with ``soak`` runs of seeds S, S+1, ... until that many wall minutes have passed."""
+    from fleet.chaos.harness import run_once
+    from fleet.run.scenario import with_overrides
+
     deadline = time.monotonic() + soak * 60
     runs = []
     while True:
@@ -106,18 +130,7 @@ def chaos(
         runs.append(result)
         say(result["report"])
         if not soak or time.monotonic() >= deadline:
-            break
-    figures = _figures(runs, plan, soak)
-    if soak:
-        (out / "soak.json").write_text(json.dumps(figures, indent=2) + "\n")
-        say(
-            f"soak: {figures['runs']} run(s), {figures['tasks_completed']}/{figures['tasks']} tasks completed, "
-            f"{figures['faults_injected']} fault(s) injected, every invariant held in "
-            f"{figures['runs_all_held']}/{figures['runs']} run(s)"
-        )
-    say(json.dumps(figures))
-    sys.stdout.flush()
-    raise typer.Exit(0 if all(r["held"] for r in runs) else 1)
+            return runs
 
 
 def _figures(runs: list[dict], plan, soak: float) -> dict:
