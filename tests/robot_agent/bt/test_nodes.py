@@ -133,51 +133,43 @@ def test_action_function_statuses_and_bad_returns():
 
 
 # ---- memory, reactivity and halting across ticks ---------------------------------------------------------
-def test_sequence_resumes_the_running_child_reactive_restarts():
-    a, b = probes(S, R)
-    tree = Tree(Sequence().add(a, b))
+@pytest.mark.parametrize(
+    ("cls", "first", "ticks"),
+    [
+        (Sequence, S, (1, 2)),  # BehaviorTree.CPP: the running child is resumed
+        (ReactiveSequence, S, (2, 2)),  # the seed: every tick starts from the first child
+        (Fallback, F, (1, 2)),
+    ],
+)
+def test_running_child_is_resumed_and_reactive_restarts(cls, first, ticks):
+    a, b = probes(first, R)
+    tree = Tree(cls().add(a, b))
     tree.tick()
     tree.tick()
-    assert (a.ticks, b.ticks) == (1, 2)  # BehaviorTree.CPP: the running child is resumed
-    a, b = probes(S, R)
-    tree = Tree(ReactiveSequence().add(a, b))
-    tree.tick()
-    tree.tick()
-    assert (a.ticks, b.ticks) == (2, 2)  # the seed: every tick starts from the first child
+    assert (a.ticks, b.ticks) == ticks
 
 
-def test_reactive_sequence_halts_running_child_when_an_earlier_one_fails():
-    a, b = probes(S, R)
-    tree = Tree(ReactiveSequence().add(a, b))
-    assert tree.tick() == R
-    a.result = F
-    assert tree.tick() == F
+def tick_then(tree: Tree, probe: Probe, result: int) -> tuple[int, int]:
+    """The tree's status at a tick, and at the next one after ``probe`` turned to ``result``."""
+    first = tree.tick()
+    probe.result = result
+    return first, tree.tick()
+
+
+@pytest.mark.parametrize(("cls", "first", "then"), [(ReactiveSequence, S, F), (ReactiveFallback, F, S)])
+def test_reactive_control_halts_its_running_child_when_an_earlier_one_decides(cls, first, then):
+    """A ReactiveSequence's earlier child fails, a ReactiveFallback's succeeds: the running one is halted."""
+    a, b = probes(first, R)
+    tree = Tree(cls().add(a, b))
+    assert tick_then(tree, a, then) == (R, then)
     assert b.halts == 1 and not b.running
     assert tree.snapshot().get(b.id) is None
-
-
-def test_reactive_fallback_halts_running_child_when_an_earlier_one_succeeds():
-    a, b = probes(F, R)
-    tree = Tree(ReactiveFallback().add(a, b))
-    assert tree.tick() == R
-    a.result = S
-    assert tree.tick() == S and b.halts == 1
 
 
 def test_sequence_with_memory_does_not_redo_finished_children():
     a, b = probes(S, F)
     tree = Tree(SequenceWithMemory().add(a, b))
-    assert tree.tick() == F
-    b.result = S
-    assert tree.tick() == S
-    assert (a.ticks, b.ticks) == (1, 2)
-
-
-def test_fallback_resumes_running_child():
-    a, b = probes(F, R)
-    tree = Tree(Fallback().add(a, b))
-    tree.tick()
-    tree.tick()
+    assert tick_then(tree, b, S) == (F, S)
     assert (a.ticks, b.ticks) == (1, 2)
 
 

@@ -17,36 +17,28 @@ from robot_agent.bt.xml_io import loads
 S, F, R, I, K = SUCCESS, FAILURE, RUNNING, IDLE, SKIPPED  # noqa: E741 (I for IDLE, as the gtests read)
 
 
-class ConditionTest(Condition):
+class _SettableTest:
+    """A node that returns its settable ``result`` and counts its ticks (keeps its status)."""
+
+    keeps_status = True
+
+    def __init__(self, name: str | None = None) -> None:
+        super().__init__(name)
+        self.result = SUCCESS
+        self.tick_count = 0
+
+    def tick(self) -> int:
+        self.tick_count += 1
+        self.status = self.result
+        return self.result
+
+
+class ConditionTest(_SettableTest, Condition):
     """BehaviorTree.CPP's ConditionTestNode."""
 
-    keeps_status = True
 
-    def __init__(self, name: str | None = None) -> None:
-        super().__init__(name)
-        self.result = SUCCESS
-        self.tick_count = 0
-
-    def tick(self) -> int:
-        self.tick_count += 1
-        self.status = self.result
-        return self.result
-
-
-class SyncActionTest(Action):
+class SyncActionTest(_SettableTest, Action):
     """BehaviorTree.CPP's SyncActionTest."""
-
-    keeps_status = True
-
-    def __init__(self, name: str | None = None) -> None:
-        super().__init__(name)
-        self.result = SUCCESS
-        self.tick_count = 0
-
-    def tick(self) -> int:
-        self.tick_count += 1
-        self.status = self.result
-        return self.result
 
 
 class AsyncActionTest(Action):

@@ -7,36 +7,36 @@ import pytest
 from .helpers import F, Factory, I, R, S, node, tick_while_running
 
 
-def test_deadline_triggered():
-    """gtest_decorator.cpp DeadlineTest.DeadlineTriggeredTest (Timeout 100 ms, action 150 ms)"""
+@pytest.mark.parametrize(
+    ("gtest", "ms", "advance", "expected"),
+    [("DeadlineTriggeredTest", 150, 170, F), ("DeadlineNotTriggeredTest", 30, 50, S)],
+)
+def test_deadline(gtest, ms, advance, expected):
+    """gtest_decorator.cpp DeadlineTest.<gtest> (Timeout 100 ms, action 150 ms or 30 ms)"""
     f = Factory()
     tree = f.fixture('<Timeout msec="100"><AsyncActionTest name="action"/></Timeout>')
-    node(tree, "action").ms = 150
+    node(tree, "action").ms = ms
     assert tree.execute_root() == R and node(tree, "action").status == R
-    f.advance(170)
-    assert tree.execute_root() == F and node(tree, "action").status == I
+    f.advance(advance)
+    assert tree.execute_root() == expected and node(tree, "action").status == I
 
 
-def test_deadline_not_triggered():
-    """gtest_decorator.cpp DeadlineTest.DeadlineNotTriggeredTest (action 30 ms)"""
-    f = Factory()
-    tree = f.fixture('<Timeout msec="100"><AsyncActionTest name="action"/></Timeout>')
-    node(tree, "action").ms = 30
-    assert tree.execute_root() == R and node(tree, "action").status == R
-    f.advance(50)
-    assert tree.execute_root() == S and node(tree, "action").status == I
-
-
-def test_retry():
-    """gtest_decorator.cpp RetryTest.RetryTestA"""
-    tree = Factory().fixture(
-        '<RetryUntilSuccessful num_attempts="3"><SyncActionTest name="action"/></RetryUntilSuccessful>'
-    )
+@pytest.mark.parametrize(
+    ("gtest", "decorator", "failure_ticks", "success_ticks"),
+    [
+        ("RetryTest.RetryTestA", 'RetryUntilSuccessful num_attempts="3"', 3, 1),
+        ("RepeatTest.RepeatTestA", 'Repeat num_cycles="3"', 1, 3),
+    ],
+)
+def test_retry_and_repeat(gtest, decorator, failure_ticks, success_ticks):
+    """gtest_decorator.cpp <gtest>"""
+    tag = decorator.split()[0]
+    tree = Factory().fixture(f'<{decorator}><SyncActionTest name="action"/></{tag}>')
     action = node(tree, "action")
     action.result = F
-    assert tree.execute_root() == F and action.tick_count == 3
+    assert tree.execute_root() == F and action.tick_count == failure_ticks
     action.result, action.tick_count = S, 0
-    assert tree.execute_root() == S and action.tick_count == 1
+    assert tree.execute_root() == S and action.tick_count == success_ticks
 
 
 def test_repeat_async():
@@ -45,28 +45,18 @@ def test_repeat_async():
     tree = f.fixture('<Repeat num_cycles="3"><AsyncActionTest name="action"/></Repeat>')
     action = node(tree, "action")
     action.ms = 20
-    res = tree.execute_root()
-    while res == R:
-        f.advance(20)
+
+    def run() -> int:
         res = tree.execute_root()
-    assert res == S and (action.success_count, action.failure_count) == (3, 0)
+        while res == R:
+            f.advance(20)
+            res = tree.execute_root()
+        return res
+
+    assert run() == S and (action.success_count, action.failure_count) == (3, 0)
     action.result = F
     action.success_count = action.failure_count = 0
-    res = tree.execute_root()
-    while res == R:
-        f.advance(20)
-        res = tree.execute_root()
-    assert res == F and (action.success_count, action.failure_count) == (0, 1)
-
-
-def test_repeat():
-    """gtest_decorator.cpp RepeatTest.RepeatTestA"""
-    tree = Factory().fixture('<Repeat num_cycles="3"><SyncActionTest name="action"/></Repeat>')
-    action = node(tree, "action")
-    action.result = F
-    assert tree.execute_root() == F and action.tick_count == 1
-    action.result, action.tick_count = S, 0
-    assert tree.execute_root() == S and action.tick_count == 3
+    assert run() == F and (action.success_count, action.failure_count) == (0, 1)
 
 
 def test_timeout_and_retry_issue_57():

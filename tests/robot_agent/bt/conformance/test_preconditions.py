@@ -124,26 +124,22 @@ def test_issue_585():
     assert ticked == []
 
 
-def test_issue_615_no_skip_when_running_a():
-    """gtest_preconditions.cpp Preconditions.Issue615_NoSkipWhenRunning_A"""
+@pytest.mark.parametrize(
+    ("gtest", "xml", "ticks"),
+    [
+        ("Issue615_NoSkipWhenRunning_A",
+         '<KeepRunningUntilFailure _skipIf="check == true"><AlwaysSuccess/></KeepRunningUntilFailure>',
+         [(False, R), (True, R)]),
+        ("Issue615_NoSkipWhenRunning_B", '<KeepRunning _skipIf="check==false"/>', [(False, K), (True, R), (False, R)]),
+    ],
+)  # fmt: skip
+def test_issue_615_no_skip_when_running(gtest, xml, ticks):
+    """gtest_preconditions.cpp Preconditions.<gtest>: ``check`` set before each tick, and the tick's status"""
     f, _ = factory()
-    tree = f.tree('<KeepRunningUntilFailure _skipIf="check == true"><AlwaysSuccess/></KeepRunningUntilFailure>')
-    tree.blackboard.set("check", False)
-    assert tree.tick() == R
-    tree.blackboard.set("check", True)
-    assert tree.tick() == R
-
-
-def test_issue_615_no_skip_when_running_b():
-    """gtest_preconditions.cpp Preconditions.Issue615_NoSkipWhenRunning_B"""
-    f, _ = factory()
-    tree = f.tree('<KeepRunning _skipIf="check==false"/>')
-    tree.blackboard.set("check", False)
-    assert tree.tick() == K
-    tree.blackboard.set("check", True)
-    assert tree.tick() == R
-    tree.blackboard.set("check", False)
-    assert tree.tick() == R
+    tree = f.tree(xml)
+    for check, expected in ticks:
+        tree.blackboard.set("check", check)
+        assert tree.tick() == expected
 
 
 def test_remapping():

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from .helpers import F, Factory, I, R, S, node, statuses
 
 SIMPLE = "<Sequence><ConditionTest name='condition'/><AsyncActionTest name='action'/></Sequence>"
@@ -72,20 +74,14 @@ def test_complex_sequence_2_actions_conditions_true():
     assert statuses(tree, *names) == [S, I, I, R, S, R]
 
 
-def test_complex_sequence_conditions_1_to_false():
-    """gtest_sequence.cpp ComplexSequenceTest.ComplexSequenceConditions1ToFalse"""
+@pytest.mark.parametrize(
+    ("gtest", "condition"), [("Conditions1ToFalse", "condition_1"), ("Conditions2ToFalse", "condition_2")]
+)
+def test_complex_sequence_conditions_to_false(gtest, condition):
+    """gtest_sequence.cpp ComplexSequenceTest.ComplexSequence<gtest>"""
     tree = Factory().fixture(COMPLEX)
     tree.execute_root()
-    node(tree, "condition_1").result = F
-    assert tree.execute_root() == F
-    assert statuses(tree, "sequence_conditions", "condition_1", "condition_2", "action_1") == [I, I, I, I]
-
-
-def test_complex_sequence_conditions_2_to_false():
-    """gtest_sequence.cpp ComplexSequenceTest.ComplexSequenceConditions2ToFalse"""
-    tree = Factory().fixture(COMPLEX)
-    tree.execute_root()
-    node(tree, "condition_2").result = F
+    node(tree, condition).result = F
     assert tree.execute_root() == F
     assert statuses(tree, "sequence_conditions", "condition_1", "condition_2", "action_1") == [I, I, I, I]
 
@@ -107,19 +103,13 @@ def test_simple_sequence_with_memory_condition_turn_to_false():
     assert tree.execute_root() == R and statuses(tree, "condition", "action") == [S, R]
 
 
-def test_complex_sequence_with_memory_conditions_true():
-    """gtest_sequence.cpp ComplexSequenceWithMemoryTest.ConditionsTrue"""
+@pytest.mark.parametrize(("gtest", "flipped"), [("ConditionsTrue", None), ("Conditions1ToFalse", "condition_1")])
+def test_complex_sequence_with_memory(gtest, flipped):
+    """gtest_sequence.cpp ComplexSequenceWithMemoryTest.<gtest>: a condition that fails once passed is not re-ticked"""
     tree = Factory().fixture(MEMORY_COMPLEX)
-    assert tree.execute_root() == R
-    names = ("sequence_conditions", "condition_1", "condition_2", "sequence_actions", "action_1", "action_2")
-    assert statuses(tree, *names) == [S, I, I, R, R, I]
-
-
-def test_complex_sequence_with_memory_conditions_1_to_false():
-    """gtest_sequence.cpp ComplexSequenceWithMemoryTest.Conditions1ToFalse"""
-    tree = Factory().fixture(MEMORY_COMPLEX)
-    tree.execute_root()
-    node(tree, "condition_1").result = F
+    if flipped:
+        tree.execute_root()
+        node(tree, flipped).result = F
     assert tree.execute_root() == R
     names = ("sequence_conditions", "condition_1", "condition_2", "sequence_actions", "action_1", "action_2")
     assert statuses(tree, *names) == [S, I, I, R, R, I]

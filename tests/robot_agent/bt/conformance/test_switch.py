@@ -22,6 +22,13 @@ def switch():
     return f, tree
 
 
+def finish(f, tree) -> None:
+    """300 ms later every action is done: all idle again, and the switch succeeded."""
+    f.advance(300)
+    tree.execute_root()
+    assert statuses(tree, *ACTIONS) == [I, I, I] and node(tree, "simple_switch").status == S
+
+
 @pytest.mark.parametrize(
     ("gtest", "value", "running"),
     [("DefaultCase", None, [I, I, R]), ("Case1", "1", [R, I, I]), ("Case2", "42", [I, R, I]),
@@ -50,9 +57,7 @@ def test_case_switch_to_default():
     assert statuses(tree, *ACTIONS) == [R, I, I] and node(tree, "simple_switch").status == R
     f.advance(20)
     assert tree.execute_root() == R and statuses(tree, *ACTIONS) == [I, I, R]
-    f.advance(300)
-    tree.execute_root()
-    assert statuses(tree, *ACTIONS) == [I, I, I] and node(tree, "simple_switch").status == S
+    finish(f, tree)
 
 
 def test_case_switch_to_action_2():
@@ -63,9 +68,7 @@ def test_case_switch_to_action_2():
     tree.blackboard.set("my_var", "42")
     f.advance(20)
     assert tree.execute_root() == R and statuses(tree, *ACTIONS) == [I, R, I]
-    f.advance(300)
-    tree.execute_root()
-    assert statuses(tree, *ACTIONS) == [I, I, I] and node(tree, "simple_switch").status == S
+    finish(f, tree)
 
 
 def test_action_failure():

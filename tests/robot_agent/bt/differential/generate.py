@@ -40,6 +40,18 @@ DECORATORS = (
 PRE = ('_skipIf="x &gt; 2"', '_successIf="x == 1"', '_failureIf="x == 3"', '_while="x &lt; 4"')
 POST = ('_onSuccess="x += 1"', '_onFailure="x -= 1"', '_post="y := x"', '_onHalted="x := 0"')
 STATUSES = ("SUCCESS", "FAILURE", "RUNNING")
+#: The ports drawn for a node kind (its random source, its number of children), as XML attributes.
+PORTS = {
+    "Repeat": lambda r, n: f' num_cycles="{r.randint(0, 3)}"',
+    "RetryUntilSuccessful": lambda r, n: f' num_attempts="{r.randint(0, 3)}"',
+    "RunOnce": lambda r, n: f' then_skip="{r.choice(("true", "false"))}"',
+    "Precondition": lambda r, n: (
+        f' if="{r.choice(("x &lt; 2", "x == 0", "true"))}" else="{r.choice(("FAILURE", "SUCCESS", "SKIPPED"))}"'
+    ),
+    "Parallel": lambda r, n: f' success_count="{r.randint(-1, n)}" failure_count="{r.randint(-1, n)}"',
+    "ParallelAll": lambda r, n: f' max_failures="{r.randint(-1, n)}"',
+    "Switch2": lambda r, n: f' variable="{r.choice(("1", "2", "3"))}" case_1="1" case_2="2"',
+}
 
 
 @dataclass
@@ -90,17 +102,7 @@ class _Gen:
     def decorator(self, depth: int) -> str:
         r = self.rng
         kind = r.choice(DECORATORS)
-        ports = ""
-        if kind == "Repeat":
-            ports = f' num_cycles="{r.randint(0, 3)}"'
-        elif kind == "RetryUntilSuccessful":
-            ports = f' num_attempts="{r.randint(0, 3)}"'
-        elif kind == "RunOnce":
-            ports = f' then_skip="{r.choice(("true", "false"))}"'
-        elif kind == "Precondition":
-            ports = (
-                f' if="{r.choice(("x &lt; 2", "x == 0", "true"))}" else="{r.choice(("FAILURE", "SUCCESS", "SKIPPED"))}"'
-            )
+        ports = PORTS[kind](r, 0) if kind in PORTS else ""
         return f"<{kind}{ports}{self.attrs()}>{self.node(depth - 1)}</{kind}>"
 
     def control(self, depth: int) -> str:
@@ -120,13 +122,7 @@ class _Gen:
                     if seen:
                         kids[i] = f"<Sequence{kid[len('<AsyncSequence') : -len('</AsyncSequence>')]}</Sequence>"
                     seen = True
-        ports = ""
-        if kind == "Parallel":
-            ports = f' success_count="{r.randint(-1, n)}" failure_count="{r.randint(-1, n)}"'
-        elif kind == "ParallelAll":
-            ports = f' max_failures="{r.randint(-1, n)}"'
-        elif kind == "Switch2":
-            ports = f' variable="{r.choice(("1", "2", "3"))}" case_1="1" case_2="2"'
+        ports = PORTS[kind](r, n) if kind in PORTS else ""
         return f"<{kind}{ports}{self.attrs()}>{''.join(kids)}</{kind}>"
 
 
