@@ -37,8 +37,15 @@ def run(
     progress: Annotated[str, typer.Option("--progress", help="auto (rich on a terminal), plain or rich.")] = "auto",
     dashboard: Annotated[bool, typer.Option("--dashboard", help="Start the live web dashboard with the run.")] = False,
     dashboard_port: Annotated[int, typer.Option("--dashboard-port", help="Its port on 127.0.0.1 (0: any).")] = 8080,
+    dashboard_linger: Annotated[
+        float | None,
+        typer.Option(
+            "--dashboard-linger", help="Seconds it serves the final state after the run (default: till Ctrl-C)."
+        ),
+    ] = None,
 ) -> None:
     """Run a scenario: router, world, stations and robots as OS processes; results in a directory."""
+    from fleet.run import preflight
     from fleet.run import progress as progress_mod
     from fleet.run.runner import Runner
     from fleet.run.scenario import ScenarioError, load, with_overrides
@@ -49,6 +56,7 @@ def run(
     if progress not in ("auto", "plain", "rich"):
         typer.echo(f"error: --progress {progress!r}: use auto, plain or rich", err=True)
         raise typer.Exit(2)
+    _check_dashboard(dashboard, dashboard_linger)
     clock = "lockstep" if lockstep else ("free" if speed is not None or platform == "ros2" else None)
     try:
         sc = with_overrides(
@@ -69,9 +77,14 @@ def run(
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
     out = results_dir or Path("runs") / f"{sc.name}-{time.strftime('%Y%m%d-%H%M%S')}"
-    if out.exists() and any(out.iterdir()):
-        typer.echo(f"error: --results {out}: the directory is not empty (results are never mixed)", err=True)
-        raise typer.Exit(2)
+    try:  # the map, the layout, the ports, the results directory: before anything starts
+        port = dashboard_port if dashboard else None
+        notes = preflight.check(sc, out, dashboard_port=port, map_from="--map" if map_ else f"{sc.source}: map")
+    except ScenarioError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    for note in notes:
+        typer.echo(note)
     view = progress_mod.make(progress)
     runner = Runner(
         sc,
@@ -79,6 +92,7 @@ def run(
         on_update=view.update,
         on_line=view.line,
         dashboard_port=dashboard_port if dashboard else None,
+        keep_dashboard=dashboard_linger != 0,
     )
     try:
         code = runner.run()
@@ -88,7 +102,31 @@ def run(
     if table:
         typer.echo(table)
         typer.echo(f"results in {out}/ (summary.json, events.jsonl, cid/, logs/)")
-    else:
+    if runner.error:  # the cause last
+        typer.echo(f"error: {runner.error} (logs in {out}/logs/)", err=True)
+    elif not table:
         typer.echo(f"no results (logs in {out}/logs/)", err=True)
     sys.stdout.flush()
+    if runner.lingering:
+        until = "Ctrl-C" if dashboard_linger is None else f"{dashboard_linger:g} s"
+        typer.echo(f"dashboard: serving the final state at {runner.dashboard_url} for {until}")
+        runner.linger(dashboard_linger)
     raise typer.Exit(code)
+
+
+def _check_dashboard(dashboard: bool, linger: float | None) -> None:
+    """``--dashboard-linger`` belongs to ``--dashboard``; the web stack must be there before anything starts."""
+    import math
+
+    from fleet.cli.dashboard import missing_web_stack
+
+    if linger is not None and not dashboard:
+        typer.echo("error: --dashboard-linger: only with --dashboard", err=True)
+        raise typer.Exit(2)
+    if linger is not None and not (math.isfinite(linger) and 0 <= linger <= 86400):
+        typer.echo(f"error: --dashboard-linger {linger:g}: not in 0..86400 seconds", err=True)
+        raise typer.Exit(2)
+    problem = missing_web_stack() if dashboard else None
+    if problem:
+        typer.echo(f"error: --dashboard: {problem}", err=True)
+        raise typer.Exit(2)

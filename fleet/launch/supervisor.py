@@ -78,6 +78,29 @@ class Proc:
         }
 
 
+def last_words(lines: list[str]) -> str:
+    """The line of a log's tail that says why its process stopped: the last ``error:`` or ``...Error:`` line,
+    else the last line it wrote (the supervisor's own ``--- btfleet:`` lines left out)."""
+    said = [ln.strip() for ln in lines if ln.strip() and not ln.startswith("--- btfleet:")]
+    return next((ln for ln in reversed(said) if ln.startswith("error:") or "Error:" in ln), said[-1] if said else "")
+
+
+#: Lines of a log a crash report quotes.
+LOG_TAIL_LINES = 15
+
+
+def log_tail(path: str | Path, lines: int = LOG_TAIL_LINES) -> list[str]:
+    """The last ``lines`` lines of a log file (of its last 16 KiB), or none when it cannot be read."""
+    try:
+        with open(path, "rb") as f:
+            f.seek(0, os.SEEK_END)
+            f.seek(max(0, f.tell() - 16384))
+            text = f.read().decode(errors="replace")
+    except OSError:
+        return []
+    return text.splitlines()[-lines:]
+
+
 def _describe(code: int) -> str:
     if code < 0:
         try:
@@ -288,8 +311,9 @@ class Supervisor:
         failure = code != 0
         wanted = spec.restart == "always" or (spec.restart == "on-failure" and failure)
         if wanted and code == EXIT_CONFIG:  # an endpoint in use, say: the same command would fail again
+            said = last_words(log_tail(spec.log))
             p.state = "failed"
-            p.reason = f"{reason} (a configuration error: not restarted)"
+            p.reason = f"{reason} (a configuration error: not restarted)" + (f": {said}" if said else "")
             self.on_event(spec.name, p.reason)
         elif wanted and p.streak < spec.max_restarts:
             p.streak += 1

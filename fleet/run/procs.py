@@ -8,7 +8,6 @@ notices the children that exited when nobody asked them to.
 
 from __future__ import annotations
 
-import os
 import socket
 import sys
 from collections.abc import Callable, Iterator
@@ -20,7 +19,7 @@ import msgspec
 
 import robot_agent
 from fleet.launch.spec import ProcessSpec, Ready
-from fleet.launch.supervisor import Proc, Supervisor
+from fleet.launch.supervisor import Proc, Supervisor, log_tail
 from fleet.run import generate
 from fleet.run.scenario import Scenario
 from protocol.keys import WORLD_ID
@@ -28,7 +27,6 @@ from world_server.params import WorldParams
 
 #: Stages in start order (stopped in reverse).
 STAGES = ("router", "world", "stations", "robots", "dashboard")
-LOG_TAIL_LINES = 15
 #: What a run gives each of its processes of the world's patience with a silent lockstep participant
 #: (``WorldParams.lockstep_timeout``) once there are so many that the default is shorter.
 LOCKSTEP_TIMEOUT_PER_PROCESS_S = 0.5
@@ -38,17 +36,6 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-def log_tail(path: str | Path, lines: int = LOG_TAIL_LINES) -> list[str]:
-    try:
-        with open(path, "rb") as f:
-            f.seek(0, os.SEEK_END)
-            f.seek(max(0, f.tell() - 16384))
-            text = f.read().decode(errors="replace")
-    except OSError:
-        return []
-    return text.splitlines()[-lines:]
 
 
 def lean_robot(template: list[str], aliases: dict[str, list[str]]) -> list[str]:

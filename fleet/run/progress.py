@@ -1,8 +1,9 @@
 """The live view of ``btfleet run``: a rich panel on a terminal, plain lines otherwise.
 
-It shows tasks done/total, simulated time, the speed factor (simulated over wall seconds) and help
-calls. Without a terminal (CI, a pipe, a log file) it prints one plain line every few wall seconds
-and whenever the number of finished tasks changes, so a log stays short and readable.
+It shows tasks done/total, simulated time, the speed factor and help calls. The speed factor is the
+summary's ``sim_over_wall``: simulated seconds over the wall seconds since every robot registered.
+Without a terminal (CI, a pipe, a log file) it prints one plain line every few wall seconds and whenever
+the number of finished tasks changes, so a log stays short and readable.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import time
 from typing import TextIO
 
 from fleet.run.runner import RunState
+from fleet.run.summary import sim_over_wall
 
 PLAIN_EVERY_S = 5.0
 
@@ -27,7 +29,7 @@ def _figures(state: RunState) -> dict[str, float | int | str]:
         "total": state.total_tasks,
         "t": t,
         "wall": wall,
-        "speed": t / wall if wall > 0 else 0.0,
+        "speed": sim_over_wall(t, state.run_wall_s),
         "help": obs.help_episodes if obs else 0,
         "robots": len(obs.registered) if obs else 0,
     }
@@ -92,7 +94,7 @@ class RichProgress:
         grid.add_row("tasks", f"{f['done']}/{f['total']} done, {f['failed']} failed")
         grid.add_row("", ProgressBar(total=total, completed=int(f["done"]) + int(f["failed"]), width=40))
         grid.add_row("simulated", f"{f['t']:.1f} s")
-        grid.add_row("speed", f"{f['speed']:.1f}x real time ({f['wall']:.1f} s wall)")
+        grid.add_row("speed", f"{f['speed']:.1f}x since every robot registered ({f['wall']:.1f} s wall in all)")
         grid.add_row("robots", str(f["robots"]))
         grid.add_row("help calls", str(f["help"]))
         self.live.update(grid)

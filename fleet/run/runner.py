@@ -12,8 +12,11 @@ The order matters for repeatable runs:
 
 Then the runner only watches (``observer``) until every task is completed or failed, the simulated
 time limit, a crash of the router, world or a station, or Ctrl-C/SIGTERM, stops every child (robots
-first, the router last; SIGKILL after the grace period), and writes the results (``results``).
-Children run under ``Supervisor`` with ``PR_SET_PDEATHSIG``, so a killed runner takes them along.
+first, the router last; SIGKILL after the grace period), and writes the results (``results``). With
+``keep_dashboard`` the dashboard and the router outlive the rest until ``linger()``: the dashboard goes on
+serving the final state. Children run under ``Supervisor`` with ``PR_SET_PDEATHSIG``, so a killed runner
+takes them along. The inputs were checked before (``preflight``); a set-up that fails all the same ends
+with one error naming the child's own last words (``error``), and marks the directory ``failed-start.txt``.
 """
 
 from __future__ import annotations
@@ -33,9 +36,10 @@ import msgspec
 
 from fleet.launch.fleetfile import default_aliases
 from fleet.launch.spec import ProcessSpec
+from fleet.launch.supervisor import last_words
 from fleet.run import generate, results, summary, world_map
 from fleet.run.observer import Observer
-from fleet.run.procs import STAGES, Commands, Crash, Processes, free_port
+from fleet.run.procs import STAGES, Commands, Crash, Processes, free_port, log_tail
 from fleet.run.sampling import Sampler
 from fleet.run.scenario import Scenario, ScenarioError
 from fleet.run.submit import SubmitError, submit_all
@@ -59,10 +63,18 @@ class RunState:
     observer: Observer | None = None
     crashes: list[Crash] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    #: Monotonic seconds when every robot had registered and when the run stopped: the span of the rate.
+    run_start: float | None = None
+    run_end: float | None = None
 
     @property
     def wall_s(self) -> float:
         return time.monotonic() - self.wall_start
+
+    @property
+    def run_wall_s(self) -> float:
+        """Wall seconds since every robot registered (to the stop, once stopped)."""
+        return 0.0 if self.run_start is None else (self.run_end or time.monotonic()) - self.run_start
 
 
 class RunHooks:
@@ -98,10 +110,18 @@ class Runner:
         dashboard_port: int | None = None,
         hooks: RunHooks | None = None,
         env: dict[str, str] | None = None,
+        keep_dashboard: bool = False,
     ) -> None:
         self.sc = sc
         #: ``btfleet run --dashboard``: the port of a live dashboard started with the run (0: any free port).
         self.dashboard_port = dashboard_port
+        #: Keep the dashboard (and the router it listens through) after a finished run, until ``linger()``.
+        self.keep_dashboard = keep_dashboard and dashboard_port is not None
+        self.dashboard_url = ""
+        #: The run is over and the dashboard still serves it, until ``linger()`` returns.
+        self.lingering = False
+        #: Why the set-up failed (one line), or None.
+        self.error: str | None = None
         self.dir = results_dir
         self.state = RunState(sc, results_dir)
         self.on_update = on_update or (lambda state: None)
@@ -136,8 +156,6 @@ class Runner:
         self.interrupted = 0
         self.ended = ""
         self.startup: dict[str, float] = {}
-        self.run_wall0: float | None = None
-        self.run_end: float | None = None
 
     # Signals and children ------------------------------------------------------------------------
     def _on_signal(self, signum, frame) -> None:
@@ -162,22 +180,33 @@ class Runner:
 
     def _check_crashes(self) -> None:
         for stage, crash, log in self.procs.new_crashes():
-            tail = "\n".join(f"    {line}" for line in crash.tail)
-            self.say(f"CRASH {crash.name} ({stage}): {crash.reason}; last lines of {log}:\n{tail}")
+            if self.state.run_start is not None:  # during the set-up the error says it, in one line
+                tail = "\n".join(f"    {line}" for line in crash.tail)
+                self.say(f"CRASH {crash.name} ({stage}): {crash.reason}; last lines of {log}:\n{tail}")
             if self.obs is not None:
                 self.obs.event(self.obs.t, "process_crash", name=crash.name, reason=crash.reason, wall=True)
 
     def _raise_on_crash(self, what: str) -> None:
         self._check_crashes()
         if self.state.crashes:
-            raise RunError(f"{self.state.crashes[0].name} {self.state.crashes[0].reason} {what}")
+            crash = self.state.crashes[0]
+            said = last_words(crash.tail)
+            raise RunError(f"{crash.name} {crash.reason} {what}" + (f": {said}" if said else ""))
 
     def start(self, stage: str, specs: list[ProcessSpec], wait: bool = True) -> None:
         """Start ``specs`` as the processes of ``stage`` (and, with ``wait``, wait until they started)."""
         sup = self.procs.start(stage, specs)
         if wait:
-            self._wait(lambda: sup.all_started(), f"{stage} to start", 90.0, sup.startup_error)
+            self._wait(lambda: sup.all_started(), f"{stage} to start", 90.0, lambda: self._startup_error(sup))
         self.hooks.started(self, stage)
+
+    @staticmethod
+    def _startup_error(sup) -> str | None:
+        """The supervisor's start-up error and, after it, what the failed process said last."""
+        problem = sup.startup_error()
+        failed = next((p for p in sup.procs.values() if p.state == "failed"), None)
+        said = last_words(log_tail(failed.spec.log)) if problem and failed else ""
+        return f"{problem}: {said}" if said else problem
 
     def _wait(
         self, done: Callable[[], bool], what: str, timeout: float, error: Callable[[], str | None] = lambda: None
@@ -210,7 +239,7 @@ class Runner:
         spec = self.commands.dashboard(self.dashboard_port)
         self.start("dashboard", [spec])
         lines = Path(spec.log).read_text().splitlines()
-        url = next((line.split()[2] for line in lines if "dashboard ready" in line), "")
+        self.dashboard_url = url = next((line.split()[2] for line in lines if "dashboard ready" in line), "")
         self.say(f"dashboard: {url}")
 
     def _setup(self) -> None:
@@ -251,7 +280,7 @@ class Runner:
         self.startup["robots_registered_s"] = round(time.monotonic() - t1, 3)
         self.say(f"{len(ids)} robots registered in {self.startup['robots_registered_s']:.2f} s wall")
         st.phase = "running"
-        self.run_wall0 = time.monotonic()
+        st.run_start = time.monotonic()
 
     # The run -----------------------------------------------------------------------------------
     def _loop(self) -> None:
@@ -314,13 +343,19 @@ class Runner:
         return False
 
     def _stop_all(self) -> dict[str, Any] | None:
-        """Stop robots, stations, world, router in that order; return the world's metrics line if it printed one."""
+        """Stop robots, stations, world, router in that order; return the world's metrics line if it printed one.
+
+        A finished run with ``keep_dashboard`` keeps the dashboard and the router for ``linger()``.
+        """
         grace = 0.5 if self.interrupted > 1 else self.sc.stop_grace_s
         self.sampler.sample(self.procs.procs())
         if self.obs is not None:
             self.obs.pump()
             self.obs.stopping = True
         metrics = None
+        dash = self.procs.sups.get("dashboard")
+        serving = dash is not None and any(p.state == "running" for p in dash.procs.values())
+        self.lingering = self.keep_dashboard and serving and not (self.interrupted or self.error)
         for stage in reversed(STAGES):
             sup = self.procs.sups.get(stage)
             if sup is None:
@@ -329,6 +364,8 @@ class Runner:
                 end = time.monotonic() + 0.3
                 while time.monotonic() < end and self.obs.metrics is None:
                     self.obs.pump(0.05)
+            if self.lingering and stage in ("dashboard", "router"):
+                continue
             sup.stop(grace)
             if stage == "world":
                 metrics = summary.world_metrics(sup.procs["world"].spec.log)
@@ -351,12 +388,14 @@ class Runner:
             except KeyboardInterrupt:
                 self.ended = "interrupted"
             except (RunError, world_map.MapError, SubmitError, ScenarioError) as exc:
-                error = str(exc)
+                error = self.error = str(exc)
                 self.ended = f"set-up failed: {exc}"
-            self.run_end = time.monotonic()
+                results.write_failed_start(self.dir, error)
+            if self.state.run_start is not None:
+                self.state.run_end = time.monotonic()
             self.state.phase = "stopping"
             self._update()
-            self.say(f"stopping: {self.ended}")
+            self.say(f"stopping: {'set-up failed (the error follows)' if error else self.ended}")
             self.hooks.stopping(self)
             metrics = self._stop_all()
             self.hooks.stopped(self)
@@ -371,10 +410,31 @@ class Runner:
                 signal.signal(s, handler)
         self.state.phase = "done"
         if self.obs is None or self.layout is None or (error and not self.task_ids):
-            if error:
-                self.say(f"error: {error}")
             return 2 if not self.interrupted else 130
         return self._write_results(metrics, error)
+
+    def linger(self, seconds: float | None) -> None:
+        """After ``run()`` with ``keep_dashboard``: the dashboard serves the final state for ``seconds`` (None:
+        until Ctrl-C or SIGTERM, or until it exits), then it and the router stop."""
+        if not self.lingering:
+            return
+        self.interrupted = 0
+        old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            end = None if seconds is None else time.monotonic() + seconds
+            sup = self.procs.sups["dashboard"]
+            while not self.interrupted and (end is None or time.monotonic() < end):
+                sup.poll()
+                if not any(p.state == "running" for p in sup.procs.values()):
+                    self.say("dashboard: it exited")
+                    break
+                time.sleep(0.1)
+        finally:
+            self.lingering = False
+            for stage in ("dashboard", "router"):
+                self.procs.sups[stage].stop(0.5 if self.interrupted > 1 else self.sc.stop_grace_s)
+            for s, handler in old.items():
+                signal.signal(s, handler)
 
     def _write_results(self, metrics: dict[str, Any] | None, error: str | None) -> int:
         """events.jsonl and summary.json; the exit status they mean."""
@@ -389,8 +449,8 @@ class Runner:
         return 1 if s["tasks"]["failed"] or s["tasks"]["lost"] or s["crashes"] else 0
 
     def summary(self, metrics_line: dict[str, Any] | None) -> dict[str, Any]:
-        run_wall = (self.run_end or time.monotonic()) - self.run_wall0 if self.run_wall0 else 0.0
-        wall = summary.WallFigures(self.state.wall_s, run_wall, self.startup, self.sampler.cpu, self.sampler.rss)
+        st = self.state
+        wall = summary.WallFigures(st.wall_s, st.run_wall_s, self.startup, self.sampler.cpu, self.sampler.rss)
         return summary.summary(
             sc=self.sc,
             lay=self.layout,

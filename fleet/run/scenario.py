@@ -6,7 +6,7 @@ robot, lockstep. What a file leaves out is drawn from the random seed (``generat
 robots can reach. Every error names the file and the field, and is raised before any process starts.
 
 ```toml
-map = "paper"              # built-in name, a ROS map .yaml or a native .toml (relative to this file)
+map = "paper"              # built-in (paper, warehouse, office), a ROS map .yaml or a native .toml
 seed = 7
 clock = "lockstep"         # or "free" (then `speed` simulated seconds per wall second)
 robots = 3                 # counts, used where no [[robot]] / [[station]] / [[task]] tables are given
@@ -45,13 +45,14 @@ import msgspec
 
 from protocol.messages.common import Capability, Id
 from protocol.messages.task import SubTask
+from world_server.maps import BUILTIN
 
 Coord = Annotated[float, msgspec.Meta(ge=-1e6, le=1e6)]
 Count = Annotated[int, msgspec.Meta(ge=0, le=10000)]
 Positive = Annotated[float, msgspec.Meta(gt=0, le=1e9)]
 
-#: Built-in map names the world knows without a file.
-BUILTIN_MAPS = ("paper",)
+#: Built-in map names the world knows without a file (``btfleet map list``), as ``btfleet world --map`` takes them.
+BUILTIN_MAPS = tuple(BUILTIN)
 
 
 class ScenarioError(ValueError):
@@ -224,7 +225,7 @@ def parse(doc: dict, source: str = "scenario", base_dir: Path | None = None) -> 
         sc = msgspec.convert(doc, Scenario)
     except msgspec.ValidationError as exc:
         raise _error(source, exc) from None
-    sc = msgspec.structs.replace(sc, source=source, map=_resolve_map(sc.map, base_dir, source))
+    sc = msgspec.structs.replace(sc, source=source, map=_resolve_map(sc.map, base_dir, f"{source}: map"))
     if sc.cid_from is not None and base_dir is not None:
         sc = msgspec.structs.replace(sc, cid_from=str((base_dir / sc.cid_from).resolve()))
     check(sc)
@@ -245,7 +246,8 @@ def load(path: str | Path | None) -> Scenario:
     return parse(doc, str(path), path.resolve().parent)
 
 
-def _resolve_map(spec: str, base_dir: Path | None, source: str, field: str = "map") -> str:
+def _resolve_map(spec: str, base_dir: Path | None, where: str) -> str:
+    """A built-in name as it is, else the map file's absolute path; ``where`` names the field or option."""
     if spec in BUILTIN_MAPS:
         return spec
     path = Path(spec).expanduser()
@@ -253,11 +255,10 @@ def _resolve_map(spec: str, base_dir: Path | None, source: str, field: str = "ma
         path = (base_dir or Path.cwd()) / path
     if path.suffix not in (".yaml", ".yml", ".toml"):
         raise ScenarioError(
-            f"{source}: {field}: {spec!r} is neither a built-in map ({', '.join(BUILTIN_MAPS)}) "
-            "nor a .yaml (ROS) or .toml map"
+            f"{where}: {spec!r} is neither a built-in map ({', '.join(BUILTIN_MAPS)}) nor a .yaml (ROS) or .toml map"
         )
     if not path.is_file():
-        raise ScenarioError(f"{source}: {field}: no map file {path}")
+        raise ScenarioError(f"{where}: no map file {path}")
     return str(path.resolve())
 
 
@@ -268,6 +269,9 @@ def _dupes(ids: list[str]) -> list[str]:
 def check(sc: Scenario) -> None:
     """Cross-field rules msgspec cannot express."""
     src = sc.source or "scenario"
+    for count, what in (("robots", "robot"), ("stations", "station (its tasks are submitted through one)")):
+        if getattr(sc, count) < 1:
+            raise ScenarioError(f"{src}: {count}: {getattr(sc, count)}: a run needs at least one {what}")
     for kind, items in (("robot", sc.robot), ("station", sc.station)):
         dupes = _dupes([s.id for s in items])
         if dupes:
@@ -290,8 +294,11 @@ def check(sc: Scenario) -> None:
 def with_overrides(sc: Scenario, **overrides) -> Scenario:
     """The scenario with command-line values (None: not given) applied, checked again."""
     given = {k: v for k, v in overrides.items() if v is not None}
+    for count, what in (("robots", "robot"), ("stations", "station (its tasks are submitted through one)")):
+        if count in given and given[count] < 1:
+            raise ScenarioError(f"--{count} {given[count]}: a run needs at least one {what}")
     if "map" in given:
-        given["map"] = _resolve_map(str(given["map"]), None, "--map", "--map")
+        given["map"] = _resolve_map(str(given["map"]), None, "--map")
     if "cid_from" in given:
         given["cid_from"] = str(Path(given["cid_from"]).resolve())
     if "tasks_per_robot" in given:

@@ -12,7 +12,7 @@ from typing import Any
 from fleet.run import generate
 from fleet.run.observer import Observer, TaskView
 from fleet.run.procs import Crash, log_tail
-from fleet.run.scenario import Scenario
+from fleet.run.scenario import BUILTIN_MAPS, Scenario
 from protocol.messages import TaskState
 
 #: ``obstacle`` is split by whether the robot drove or stood (``obstacle_moving`` + ``obstacle_stopped``).
@@ -29,6 +29,11 @@ class WallFigures:
     startup: dict[str, float] = field(default_factory=dict)
     cpu: dict[str, float] = field(default_factory=dict)
     rss: dict[str, float] = field(default_factory=dict)
+
+
+def sim_over_wall(sim_s: float, run_wall_s: float) -> float:
+    """The run's rate: simulated seconds per wall second once every robot registered (progress and summary)."""
+    return round(sim_s / run_wall_s, 3) if run_wall_s > 0 else 0.0
 
 
 def world_metrics(log: str) -> dict[str, Any] | None:
@@ -107,7 +112,7 @@ def summary(
     }
     return {
         "scenario": sc.name,
-        "map": sc.map if sc.map in ("paper",) else Path(sc.map).name,
+        "map": sc.map if sc.map in BUILTIN_MAPS else Path(sc.map).name,
         "seed": sc.seed,
         "lockstep": sc.clock == "lockstep",
         "ended": ended,
@@ -130,7 +135,8 @@ def summary(
         "stations": [s.id for s in lay.stations],
         "crashes": [{"name": c.name, "reason": c.reason, "log_tail": c.tail} for c in crashes],
         "wall_s": round(wall.wall_s, 3),
-        "sim_over_wall": round(sim_t / wall.run_wall_s, 3) if wall.run_wall_s > 0 else 0.0,
+        "run_wall_s": round(wall.run_wall_s, 3),
+        "sim_over_wall": sim_over_wall(sim_t, wall.run_wall_s),
         "robot_peak_rss_mb": {r.id: wall.rss.get(r.id) for r in lay.robots},
         "wall": {"startup": wall.startup, "cpu_s": {**wall.cpu, "runner": round(sum(os.times()[:2]), 2)}},
         "results_dir": str(results_dir),

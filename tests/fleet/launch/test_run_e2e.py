@@ -8,6 +8,7 @@ from __future__ import annotations
 import collections
 import json
 import os
+import re
 import signal
 from pathlib import Path
 
@@ -69,6 +70,10 @@ def test_default_scenario_runs_to_completion(tmp_path: Path):
     assert all(0 < mb < 1000 for mb in s["robot_peak_rss_mb"].values())
     assert sorted(p.name for p in (out / "cid").glob("*.db")) == ["r1.db", "r2.db", "r3.db"]
     assert f"results in {out}" in result.stdout and "6/6 completed" in result.stdout
+    # One rate: the summary's divides its own figures, and the progress line's last one is the same.
+    assert s["sim_over_wall"] == pytest.approx(s["sim_time_s"] / s["run_wall_s"], rel=0.01)
+    rates = re.findall(r"sim [\d.]+ s \(([\d.]+)x\)", result.stdout)
+    assert rates and float(rates[-1]) == pytest.approx(s["sim_over_wall"], rel=0.1), result.stdout[-2000:]
 
 
 def _without_wall(s: dict) -> dict:

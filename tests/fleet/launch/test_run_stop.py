@@ -12,12 +12,13 @@ import pytest
 from tests.conftest import wait_for
 from tests.fleet.launch.runhelpers import children_of_run, start_btfleet, summary
 
-# No robots: the run waits for ever on its one task, so only a signal ends it.
+# One task released long after the signal comes (a run needs a robot): only a signal ends the run.
 IDLE = """
-robots = 0
+robots = 1
 [[task]]
 start = [10, 10]
 goal = [20, 10]
+release_s = 3000
 """
 
 
