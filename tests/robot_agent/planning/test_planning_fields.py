@@ -9,17 +9,11 @@ import pytest
 
 from robot_agent.planning import GridMap, Planner
 from robot_agent.planning import fields as fields_mod
-from tests.robot_agent.planning.test_planning_planner import _dense_clear
+from tests.robot_agent.planning.grids import dense_clear, random_boxes
 
 
 def _map(seed: int = 0) -> GridMap:
-    rng = np.random.default_rng(seed)
-    g = np.zeros((120, 140), dtype=bool)
-    for _ in range(25):
-        h, w = rng.integers(3, 25, size=2)
-        r, c = rng.integers(0, 120 - h), rng.integers(0, 140 - w)
-        g[r : r + h, c : c + w] = True
-    return GridMap(g, 0.1, -7.0, 3.0)
+    return GridMap(random_boxes(np.random.default_rng(seed)), 0.1, -7.0, 3.0)
 
 
 def _pairs(p: Planner, rng, n: int):
@@ -44,7 +38,7 @@ def test_estimate_is_optimal_and_collision_free_both_ways(seed):
         for plan, ends in ((est, (a, b)), (back, (b, a))):
             assert plan.waypoints[0] == ends[0] and plan.waypoints[-1] == ends[1]
             assert plan.grid_length == pytest.approx(exact.grid_length, abs=1e-6)
-            assert _dense_clear(p.static_blocked, 0.1, plan.waypoints, (-7.0, 3.0))
+            assert dense_clear(p.static_blocked, 0.1, plan.waypoints, (-7.0, 3.0))
             assert plan.d <= plan.grid_length + 0.1 * math.sqrt(2)
         # As short as the search's smoothed path, give or take a cell's detour.
         assert est.d == pytest.approx(exact.d, abs=0.5)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import numpy as np
@@ -12,21 +11,9 @@ from protocol.messages import MapInfo, OccupancyGrid, Pose, RangeScan, StationSi
 from robot_agent.planning import GridMap, Planner, load_ros_map
 from robot_agent.planning.inflate import disk_offsets, inflate
 from tests.conftest import REPO
+from tests.robot_agent.planning.grids import dense_clear, random_boxes
 
 MAPS = REPO.parent / "shared" / "maps"  # Nav2's real maps, beside the checkout (CI has them too)
-
-
-def _dense_clear(blocked: np.ndarray, res: float, waypoints, origin=(0.0, 0.0)) -> bool:
-    """Independent check: sample every segment every 1/20 cell."""
-    h, w = blocked.shape
-    for (x0, y0), (x1, y1) in itertools.pairwise(waypoints):
-        n = max(int(math.dist((x0, y0), (x1, y1)) / res * 20), 2)
-        t = np.linspace(0, 1, n)
-        c = np.floor((x0 + t * (x1 - x0) - origin[0]) / res).astype(int)
-        r = np.floor((y0 + t * (y1 - y0) - origin[1]) / res).astype(int)
-        if c.min() < 0 or r.min() < 0 or c.max() >= w or r.max() >= h or blocked[r, c].any():
-            return False
-    return True
 
 
 def test_inflate_single_cell_is_a_disk():
@@ -76,18 +63,13 @@ def test_plan_around_wall_has_corner_waypoint():
     assert max(y for _, y in plan.waypoints) >= 8.0 + 0.3
     assert plan.d > 2 * math.dist((2.0, 2.0), (5.0, 8.3)) * 0.99
     assert plan.d <= plan.grid_length + 1e-9
-    assert _dense_clear(p.static_blocked, 0.1, plan.waypoints)
+    assert dense_clear(p.static_blocked, 0.1, plan.waypoints)
 
 
 @pytest.mark.parametrize("seed", range(8))
 def test_smoothing_keeps_paths_collision_free(seed):
     rng = np.random.default_rng(seed)
-    g = np.zeros((120, 140), dtype=bool)
-    for _ in range(25):
-        h, w = rng.integers(3, 25, size=2)
-        r, c = rng.integers(0, 120 - h), rng.integers(0, 140 - w)
-        g[r : r + h, c : c + w] = True
-    p = Planner(GridMap(g, 0.1, -7.0, 3.0), robot_radius=0.2, margin=0.1)
+    p = Planner(GridMap(random_boxes(rng), 0.1, -7.0, 3.0), robot_radius=0.2, margin=0.1)
     free = np.argwhere(~p.static_blocked)
     planned = 0
     for _ in range(10):
@@ -98,7 +80,7 @@ def test_smoothing_keeps_paths_collision_free(seed):
             continue
         planned += 1
         assert plan.waypoints[0] == a and plan.waypoints[-1] == b
-        assert _dense_clear(p.static_blocked, 0.1, plan.waypoints, (-7.0, 3.0))
+        assert dense_clear(p.static_blocked, 0.1, plan.waypoints, (-7.0, 3.0))
         assert plan.d <= plan.grid_length + 0.1 * math.sqrt(2)  # ends may move within their cells
         assert plan.d >= math.dist(a, b) - 1e-9
         assert plan.np == len(plan.waypoints) - 1
@@ -135,7 +117,7 @@ def test_dynamic_block_forces_replan_and_clear_restores():
     assert not p.path_clear(first.waypoints)
     second = p.plan(a, b)
     assert second is not None and min(y for _, y in second.waypoints[1:-1]) > 4.5
-    assert _dense_clear(p.static_blocked | p.dynamic_blocked, 0.1, second.waypoints)
+    assert dense_clear(p.static_blocked | p.dynamic_blocked, 0.1, second.waypoints)
     # Estimates for bids ignore dynamic blocks.
     assert p.plan(a, b, dynamic=False).d == pytest.approx(first.d)
     p.clear_dynamic()
@@ -153,7 +135,7 @@ def test_nearest_station_by_path_not_straight_line():
     assert got.plan.waypoints[0] == here and got.plan.waypoints[-1] == stations["e"]
     direct = p.plan(here, stations["e"])
     assert got.plan.grid_length == pytest.approx(direct.grid_length)
-    assert _dense_clear(p.static_blocked, 0.1, got.plan.waypoints)
+    assert dense_clear(p.static_blocked, 0.1, got.plan.waypoints)
 
 
 def test_from_occupancy_grid_message_and_errors():
@@ -206,4 +188,4 @@ def test_warehouse_map_plans():
         a, b = (p.map.center_of(*free[i]) for i in rng.integers(len(free), size=2))
         plan = p.plan(a, b)
         if plan is not None:
-            assert _dense_clear(p.static_blocked, 0.1, plan.waypoints, (m.origin_x, m.origin_y))
+            assert dense_clear(p.static_blocked, 0.1, plan.waypoints, (m.origin_x, m.origin_y))
