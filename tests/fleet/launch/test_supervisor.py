@@ -117,6 +117,10 @@ def test_a_router_on_a_port_in_use_is_not_restarted_and_says_why_without_rust_pa
             time.sleep(0.05)
     proc = sup.procs["router"]
     assert error is not None and proc.state == "failed" and proc.exit_code == EXIT_CONFIG and proc.restarts == 0
-    assert ("router", f"exited with status {EXIT_CONFIG} (a configuration error: not restarted)") in events
+    said = [text for name, text in events if name == "router" and "not restarted" in text]
+    assert len(said) == 1 and said[0].startswith(
+        f"exited with status {EXIT_CONFIG} (a configuration error: not restarted)"
+    )
+    assert "Address already in use" in said[0] and "\n" not in said[0]  # the cause, in the one line
     log = (tmp_path / "router.log").read_text()
     assert "Address already in use (os error 98)" in log and ".rs:" not in log and ".cargo" not in log
