@@ -25,7 +25,7 @@ from typing import Any, ClassVar
 from .blackboard import Blackboard
 from .errors import PortError, TickError
 from .ports import INPUT, OUTPUT, Port, blackboard_key
-from .status import IDLE, NAMES, RUNNING, SKIPPED
+from .status import COMPLETED, IDLE, NAMES, RUNNING, SKIPPED
 
 CONTROL, DECORATOR, ACTION, CONDITION, SUBTREE = "Control", "Decorator", "Action", "Condition", "SubTree"
 
@@ -280,6 +280,17 @@ class Decorator(Node):
         """BehaviorTree.CPP's ``resetChild``: halt the child if RUNNING, then IDLE."""
         if self._child_stateful:
             self.child.reset()
+
+    def relay(self) -> int:
+        """Tick the child and return what it returned as the node's own status (stored unless SKIPPED);
+        a child that finished is reset."""
+        s = self._child_tick()
+        self._child_status = s
+        if s in COMPLETED:
+            self.reset_child()
+        if s != SKIPPED:
+            self.status = s
+        return s
 
     def halt(self) -> None:
         self.reset_child()

@@ -105,3 +105,24 @@ def blackboard_key(text: str, port_name: str) -> str | None:
         key = text[1:-1].strip()
         return port_name if key == "=" else key
     return None
+
+
+class WatchesEntry:
+    """A node mixin: the blackboard entry its ``entry`` port names, and whether it was written since the node
+    last looked (each write bumps the entry's sequence number, as in BehaviorTree.CPP)."""
+
+    ports = (input_port("entry", str, description="the blackboard entry to watch"),)
+    _seq = 0
+
+    def compile(self, tree) -> None:
+        super().compile(tree)
+        raw = self.raw_port("entry") or ""
+        self._key = blackboard_key(raw, "entry") or raw
+
+    def entry_updated(self) -> bool:
+        """Written since the last look (False too when there is no such entry)."""
+        current = self.blackboard.sequence_id(self._key)
+        if current is None:
+            return False
+        previous, self._seq = self._seq, current
+        return previous != current

@@ -14,21 +14,23 @@ def _failure() -> int:
     return FAILURE
 
 
-class AlwaysSuccess(Action):
+class _Constant(Action):
+    """Returns ``fn()`` every tick; the parent's hot loop calls ``fn`` itself."""
+
+    fn = staticmethod(_success)
+
+    def tick(self) -> int:
+        return self.fn()
+
+    def tick_callable(self):
+        return self.fn
+
+
+class AlwaysSuccess(_Constant):
     type_id = "AlwaysSuccess"
-
-    def tick(self) -> int:
-        return SUCCESS
-
-    def tick_callable(self):
-        return _success
+    fn = staticmethod(_success)
 
 
-class AlwaysFailure(Action):
+class AlwaysFailure(_Constant):
     type_id = "AlwaysFailure"
-
-    def tick(self) -> int:
-        return FAILURE
-
-    def tick_callable(self):
-        return _failure
+    fn = staticmethod(_failure)

@@ -14,6 +14,8 @@ from ..status import FAILURE, SUCCESS
 
 
 class _Scripted:
+    _script: Script | None = None  # parsed again only when ``code`` gives new text
+
     def _load(self) -> Script:
         text = self.get_input("code")
         if self._script is None or self._script.text != text:
@@ -29,10 +31,6 @@ class ScriptAction(_Scripted, Action):
     type_id = "Script"
     ports = (input_port("code", str, description="the script to run"),)
 
-    def __init__(self, name: str | None = None) -> None:
-        super().__init__(name)
-        self._script: Script | None = None
-
     def tick(self) -> int:
         self._load()(self._env)
         return SUCCESS
@@ -41,10 +39,6 @@ class ScriptAction(_Scripted, Action):
 class ScriptCondition(_Scripted, Condition):
     type_id = "ScriptCondition"
     ports = (input_port("code", str, description="a script whose value is true or false"),)
-
-    def __init__(self, name: str | None = None) -> None:
-        super().__init__(name)
-        self._script: Script | None = None
 
     def tick(self) -> int:
         return SUCCESS if self._load().check(self._env) else FAILURE

@@ -52,13 +52,7 @@ def chain_ticks(passing: int, deciding: int) -> tuple[Callable, Callable, Callab
         else:
             self._first = start
             self._last = self._n - 1
-            if self._stateful:
-                self.reset_children()
-            self._idx = 0
-            if self._skipped:
-                return self._all_skipped(passing)
-            self.status = passing
-            return passing
+            return self._passed(passing)
         self._first = start
         self._last = k
         if s == RUNNING and s is not True:
@@ -88,12 +82,17 @@ def chain_ticks(passing: int, deciding: int) -> tuple[Callable, Callable, Callab
             self.status = passing
             return passing
         self._stop = t
+        if s == SKIPPED:
+            return after_skip(self, t)
+        return stopped(self, t, s)
+
+    def stopped(self, t, s) -> int:
+        """A reactive tick stopped at the child whose callable is ``t``: RUNNING or ``deciding`` resets the
+        children that need it (``compile``); anything else is not a status."""
         if s == deciding:
             resets = self._on_deciding[t]
         elif s == RUNNING and s is not True:
             resets = self._on_running[t]
-        elif s == SKIPPED:
-            return after_skip(self, t)
         else:
             raise bad_status(self.children[self._ticks.index(t)], s)
         self.status = s
@@ -116,18 +115,7 @@ def chain_ticks(passing: int, deciding: int) -> tuple[Callable, Callable, Callab
                 self._skip(k)
                 self.halt_child(k)  # so that it can be skipped again
             elif s != passing:
-                if s == deciding:
-                    resets = self._on_deciding[ticks[k]]
-                elif s == RUNNING and s is not True:
-                    resets = self._on_running[ticks[k]]
-                else:
-                    raise bad_status(self.children[k], s)
-                self.status = s
-                for c in resets:
-                    if c.status == RUNNING:
-                        c.halt_node()
-                    c.status = IDLE
-                return s
+                return stopped(self, ticks[k], s)
         for c in self._reset_idle:
             c.status = IDLE
         if first == 0 and skipped == self._n:
@@ -167,12 +155,7 @@ def chain_ticks(passing: int, deciding: int) -> tuple[Callable, Callable, Callab
             else:
                 raise bad_status(kids[k], s)
         self._last = n - 1
-        self.reset_children()
-        self._idx = 0
-        if self._skipped:
-            return self._all_skipped(passing)
-        self.status = passing
-        return passing
+        return self._passed(passing)
 
     return tick, tick_reactive, tick_interruptible
 
@@ -246,6 +229,16 @@ class Chain(Control):
         if self._skips is None or self._skips[0] != stamp:
             self._skips = (stamp, [])
         self._skips[1].append(k)
+
+    def _passed(self, passing: int) -> int:
+        """The end of a tick in which every child passed or was skipped: reset them, start at the first next."""
+        if self._stateful:
+            self.reset_children()
+        self._idx = 0
+        if self._skipped:
+            return self._all_skipped(passing)
+        self.status = passing
+        return passing
 
     def _all_skipped(self, passing: int) -> int:
         """The end of a tick in which some children were skipped: SKIPPED when all of them were."""

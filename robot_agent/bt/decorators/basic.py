@@ -3,78 +3,58 @@
 ``Inverter`` (the seed's Invert, ``!``) swaps SUCCESS and FAILURE; ``ForceSuccess`` (Success) and
 ``ForceFailure`` (Failure) replace any finished status. RUNNING and SKIPPED pass through all three.
 ``KeepRunningUntilFailure`` returns RUNNING after every success of its child and FAILURE after a failure.
+All four map their child's status through one table (``_Mapped``); the child is reset once it finished.
 """
 
 from __future__ import annotations
 
 from ..node import Decorator, bad_status
-from ..status import COMPLETED, FAILURE, RUNNING, SKIPPED, SUCCESS
+from ..status import FAILURE, RUNNING, SKIPPED, SUCCESS
 
 
 def bad_child_status(node, value):
     return bad_status(node.children[0], value)
 
 
-class Inverter(Decorator):
-    type_id = "Inverter"
+class _Mapped(Decorator):
+    """Returns ``on_success``/``on_failure`` when the child finished, ``on_skipped`` when it was skipped."""
+
+    on_success = SUCCESS
+    on_failure = FAILURE
+    on_skipped = SKIPPED
 
     def tick(self) -> int:
         self.status = RUNNING
         s = self._child_tick()
         self._child_status = s
-        if s == SUCCESS:
+        if s in (SUCCESS, FAILURE):
             self.reset_child()
-            self.status = FAILURE
-            return FAILURE
-        if s == FAILURE:
-            self.reset_child()
-            self.status = SUCCESS
-            return SUCCESS
-        if (s == RUNNING and s is not True) or s == SKIPPED:
-            return s
-        raise bad_child_status(self, s)
-
-
-class _Force(Decorator):
-    result = SUCCESS
-
-    def tick(self) -> int:
-        self.status = RUNNING
-        s = self._child_tick()
-        self._child_status = s
-        if s in COMPLETED:
-            self.reset_child()
-            self.status = self.result
-            return self.result
-        if (s == RUNNING and s is not True) or s == SKIPPED:
-            return s
-        raise bad_child_status(self, s)
-
-
-class ForceSuccess(_Force):
-    type_id = "ForceSuccess"
-    result = SUCCESS
-
-
-class ForceFailure(_Force):
-    type_id = "ForceFailure"
-    result = FAILURE
-
-
-class KeepRunningUntilFailure(Decorator):
-    type_id = "KeepRunningUntilFailure"
-
-    def tick(self) -> int:
-        self.status = RUNNING
-        s = self._child_tick()
-        self._child_status = s
-        if s == FAILURE:
-            self.reset_child()
-            self.status = FAILURE
-            return FAILURE
-        if s == SUCCESS:
-            self.reset_child()
+            r = self.on_success if s == SUCCESS else self.on_failure
+            self.status = r
+            return r
+        if s == RUNNING and s is not True:
             return RUNNING
-        if s in (RUNNING, SKIPPED):
-            return RUNNING  # BehaviorTree.CPP returns its own status, RUNNING since the tick began
+        if s == SKIPPED:
+            return self.on_skipped
         raise bad_child_status(self, s)
+
+
+class Inverter(_Mapped):
+    type_id = "Inverter"
+    on_success, on_failure = FAILURE, SUCCESS
+
+
+class ForceSuccess(_Mapped):
+    type_id = "ForceSuccess"
+    on_success, on_failure = SUCCESS, SUCCESS
+
+
+class ForceFailure(_Mapped):
+    type_id = "ForceFailure"
+    on_success, on_failure = FAILURE, FAILURE
+
+
+class KeepRunningUntilFailure(_Mapped):
+    type_id = "KeepRunningUntilFailure"
+    # BehaviorTree.CPP returns its own status for a skipped child: RUNNING, set when the tick began
+    on_success, on_failure, on_skipped = RUNNING, FAILURE, RUNNING

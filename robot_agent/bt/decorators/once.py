@@ -30,14 +30,10 @@ class RunOnce(Decorator):
         if self._ticked:
             return SKIPPED if skip else self._returned
         self.status = RUNNING
-        s = self._child_tick()
-        self._child_status = s
+        s = self.relay()
         if s in COMPLETED:
             self._ticked = True
             self._returned = s
-            self.reset_child()
-        if s != SKIPPED:
-            self.status = s
         return s
 
 
@@ -69,13 +65,9 @@ class Precondition(Decorator):
             if otherwise != SKIPPED:
                 self.status = otherwise
             return otherwise
-        s = self._child_tick()
-        self._child_status = s
+        s = self.relay()
         if s in COMPLETED:
-            self.reset_child()
             self._running = False
-        if s != SKIPPED:
-            self.status = s
         return s
 
     # no halt() of its own: BehaviorTree.CPP does not forget that the child was running when halted, so

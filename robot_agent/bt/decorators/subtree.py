@@ -7,7 +7,7 @@ The snapshot gives the SubTree node the status of its root.
 from __future__ import annotations
 
 from ..node import SUBTREE, Decorator
-from ..status import COMPLETED, IDLE, RUNNING, SKIPPED
+from ..status import IDLE, RUNNING
 
 
 class SubTree(Decorator):
@@ -24,10 +24,4 @@ class SubTree(Decorator):
     def tick(self) -> int:
         if self.status == IDLE:
             self.status = RUNNING
-        s = self._child_tick()
-        self._child_status = s
-        if s in COMPLETED:
-            self.reset_child()
-        if s != SKIPPED:
-            self.status = s
-        return s
+        return self.relay()
