@@ -186,11 +186,6 @@ class Simulator:
             yield TickReport(n, root, tree.statuses_by_label(snap), len(reached))
             self.clock.advance(self.interval)
 
-    def run_quiet(self, ticks: int) -> None:
-        """Tick ``ticks`` times timing only the ticks (node counts from the snapshots, outside the timing)."""
-        for _ in self.run(ticks):
-            pass
-
     def summary(self, ticks: int) -> dict:
         tps = ticks / self.tick_seconds if self.tick_seconds > 0 else float("inf")
         return {"summary": {"ticks": ticks, "node_ticks": self.node_ticks, "ticks_per_second": round(tps, 1)}}
