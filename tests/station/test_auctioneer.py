@@ -55,6 +55,21 @@ def of(effects, kind):
     return [e for e in effects if isinstance(e, kind)]
 
 
+def announced(robots=("r1", "r2", "r3"), *entries: TaskEntry) -> Auctioneer:
+    """An auctioneer (t = 0) with ``entries`` (task 1 unless given) submitted and their announcements taken."""
+    a = auctioneer(robots)
+    for e in entries or (entry(1),):
+        a.submitted(e)
+    a.take()
+    return a
+
+
+def bids(a: Auctioneer, task: str, rnd: int, **values: float) -> None:
+    """Bids for round ``rnd`` of ``task``, in the order given (robot=value)."""
+    for robot, value in values.items():
+        a.bid(bid(task, rnd, robot, value))
+
+
 def test_lowest_finite_bid_wins_and_ties_go_to_lower_id():
     a = auctioneer(("r1", "r2", "r3", "r4"))
     a.submitted(entry(1))
@@ -73,18 +88,13 @@ def test_lowest_finite_bid_wins_and_ties_go_to_lower_id():
 
 
 def test_early_close_does_not_wait_for_the_deadline():
-    a = auctioneer(("r1", "r2"))
-    a.submitted(entry(1))
-    a.take()
-    a.bid(bid("s1-0001", 1, "r1", 2.0))
-    a.bid(bid("s1-0001", 1, "r2", 1.0))
+    a = announced(("r1", "r2"))
+    bids(a, "s1-0001", 1, r1=2.0, r2=1.0)
     assert a.now == 0.0 and of(a.take(), SendAward)[0].msg.robot == "r2"
 
 
 def test_deadline_closes_with_the_bids_it_has_and_late_bids_are_ignored():
-    a = auctioneer(("r1", "r2"))
-    a.submitted(entry(1))
-    a.take()
+    a = announced(("r1", "r2"))
     a.bid(bid("s1-0001", 1, "r2", 5.0))
     a.clock(1.9)
     assert not of(a.take(), SendAward)
@@ -117,11 +127,8 @@ def test_no_finite_bid_stays_queued_with_growing_back_off():
 
 
 def test_decline_and_missing_ack_go_to_the_next_bidder():
-    a = auctioneer(("r1", "r2", "r3"))
-    a.submitted(entry(1))
-    a.take()
-    for r, v in (("r1", 1.0), ("r2", 2.0), ("r3", 3.0)):
-        a.bid(bid("s1-0001", 1, r, v))
+    a = announced(("r1", "r2", "r3"))
+    bids(a, "s1-0001", 1, r1=1.0, r2=2.0, r3=3.0)
     assert of(a.take(), SendAward)[0].msg.robot == "r1"
     a.ack(ack("s1-0001", 1, "r1", accept=False))
     assert of(a.take(), SendAward)[0].msg.robot == "r2"
@@ -137,9 +144,7 @@ def test_decline_and_missing_ack_go_to_the_next_bidder():
 
 
 def test_everyone_declines_means_a_new_round():
-    a = auctioneer(("r1",))
-    a.submitted(entry(1))
-    a.take()
+    a = announced(("r1",))
     a.bid(bid("s1-0001", 1, "r1", 1.0))
     a.ack(ack("s1-0001", 1, "r1", accept=False))
     assert of(a.take(), Announce)[0].msg.round == 2, "the first time at once (plans change: bid again)"
@@ -181,11 +186,8 @@ def test_robot_busy_with_another_station_is_skipped_and_not_waited_for():
 
 
 def test_holder_lost_requeues_the_rest_from_last_progress():
-    a = auctioneer(("r1", "r2"))
-    a.submitted(entry(1, body=[GoTo(x=1, y=1), GoTo(x=2, y=2), GoTo(x=5, y=5)]))
-    a.take()
-    a.bid(bid("s1-0001", 1, "r1", 1.0))
-    a.bid(bid("s1-0001", 1, "r2", 2.0))
+    a = announced(("r1", "r2"), entry(1, body=[GoTo(x=1, y=1), GoTo(x=2, y=2), GoTo(x=5, y=5)]))
+    bids(a, "s1-0001", 1, r1=1.0, r2=2.0)
     a.ack(ack("s1-0001", 1, "r1"))
     body = [GoTo(x=1, y=1, done=True), GoTo(x=2, y=2, done=True), GoTo(x=5, y=5)]
     a.progress(TaskProgress(task_id="s1-0001", robot="r1", round=1, body=body))
@@ -205,11 +207,8 @@ def test_holder_lost_requeues_the_rest_from_last_progress():
 
 
 def test_transfer_round_run_by_the_holder_is_followed():
-    a = auctioneer(("r1", "r2"))
-    a.submitted(entry(1))
-    a.take()
-    a.bid(bid("s1-0001", 1, "r1", 1.0))
-    a.bid(bid("s1-0001", 1, "r2", 1.5))
+    a = announced(("r1", "r2"))
+    bids(a, "s1-0001", 1, r1=1.0, r2=1.5)
     a.ack(ack("s1-0001", 1, "r1"))
     header = a.tasks["s1-0001"].task.header
     ann = AuctionAnnouncement(auction_id="s1-0001/r2", round=2, auctioneer="r1", task=header, deadline=3.0)
@@ -225,12 +224,8 @@ def test_transfer_round_run_by_the_holder_is_followed():
 
 
 def test_restart_resumes_an_award_in_flight_and_reopens_a_collecting_round():
-    a = auctioneer(("r1", "r2"))
-    a.submitted(entry(1))
-    a.submitted(entry(2))
-    a.take()
-    a.bid(bid("s1-0001", 1, "r1", 1.0))
-    a.bid(bid("s1-0001", 1, "r2", 2.0))
+    a = announced(("r1", "r2"), entry(1), entry(2))
+    bids(a, "s1-0001", 1, r1=1.0, r2=2.0)
     a.bid(bid("s1-0002", 1, "r1", 1.0))
     snapshot = [TaskEntry(**vars(e)) for e in a.tasks.values()]
     assert snapshot[0].awarding and snapshot[0].robot == "r1"
@@ -346,9 +341,7 @@ def test_distress_gives_back_both_tasks_of_a_robot():
 
 
 def test_a_robot_that_joins_while_a_round_is_open_is_waited_for():
-    a = auctioneer(("r1",))
-    a.submitted(entry(1))
-    a.take()
+    a = announced(("r1",))
     a.robot_alive("r2")
     a.bid(bid("s1-0001", 1, "r1", 5.0))
     assert not of(a.take(), SendAward), "r2 joined after the announcement: its answer is awaited"
