@@ -14,11 +14,14 @@ SWITCH = """<Switch2 name="simple_switch" variable="{my_var}" case_1="1" case_2=
 ACTIONS = ("action_1", "action_42", "action_default")
 
 
-def switch():
+def switch(value: str | None = None):
+    """The gtest's fixture, actions of 200 ms, with ``my_var`` set to ``value`` unless None."""
     f = Factory()
     tree = f.fixture(SWITCH)
     for name in ACTIONS:
         node(tree, name).ms = 200
+    if value is not None:
+        tree.blackboard.set("my_var", value)
     return f, tree
 
 
@@ -36,9 +39,7 @@ def finish(f, tree) -> None:
 )  # fmt: skip
 def test_cases(gtest, value, running):
     """gtest_switch.cpp SwitchTest.<gtest>"""
-    f, tree = switch()
-    if value is not None:
-        tree.blackboard.set("my_var", value)
+    f, tree = switch(value)
     assert tree.execute_root() == R and statuses(tree, *ACTIONS) == running
     f.advance(300)
     assert tree.execute_root() == S and statuses(tree, *ACTIONS) == [I, I, I]
@@ -46,8 +47,7 @@ def test_cases(gtest, value, running):
 
 def test_case_switch_to_default():
     """gtest_switch.cpp SwitchTest.CaseSwitchToDefault"""
-    f, tree = switch()
-    tree.blackboard.set("my_var", "1")
+    f, tree = switch("1")
     assert tree.execute_root() == R and statuses(tree, *ACTIONS) == [R, I, I]
     f.advance(20)
     assert tree.execute_root() == R and statuses(tree, *ACTIONS) == [R, I, I]
@@ -62,8 +62,7 @@ def test_case_switch_to_default():
 
 def test_case_switch_to_action_2():
     """gtest_switch.cpp SwitchTest.CaseSwitchToAction2"""
-    f, tree = switch()
-    tree.blackboard.set("my_var", "1")
+    f, tree = switch("1")
     assert tree.execute_root() == R and statuses(tree, *ACTIONS) == [R, I, I]
     tree.blackboard.set("my_var", "42")
     f.advance(20)
@@ -73,8 +72,7 @@ def test_case_switch_to_action_2():
 
 def test_action_failure():
     """gtest_switch.cpp SwitchTest.ActionFailure"""
-    f, tree = switch()
-    tree.blackboard.set("my_var", "1")
+    f, tree = switch("1")
     state = tree.execute_root()
     node(tree, "action_1").result = F
     assert state == R and statuses(tree, *ACTIONS) == [R, I, I]
