@@ -11,10 +11,10 @@ Rules (docs/station.md has the full story):
 - A round collects bids until its deadline, or closes early once every live robot with room answered.
 - Queued tasks are not announced while every live robot is full (or none is alive): the first one with room
   hears at once, without back-off. A robot calling for help is not full: its bid says it works again.
-- Rounds that close in the same step are awarded jointly: the pair whose robot reaches the task start soonest
-  (the rest of its current task plus its BID's first leg) over all of them first, then the best among the
-  robots and rounds left, and so on (one award per robot at a time). With one round, the lowest finite BID
-  wins; ties go to the lower robot id. Late bids and bids for another round are
+- Rounds that close in the same step are awarded jointly (``joint``): within a task by BID, across tasks the
+  candidate that reaches its task's start soonest first, one award per robot at a time; the seed profile
+  (``joint`` off) awards each on its own. With one round, the lowest finite BID wins; ties go to the lower
+  robot id. Late bids and bids for another round are
   ignored; a bid made before the robot's plan changed (it accepted a task since) is stale and not used.
 - A round whose bidders all went to other rounds, or whose bids were all stale, is announced again at once
   (no back-off), once this station's awards in flight are answered, so the robots bid from their new plans.
@@ -253,10 +253,10 @@ class Auctioneer(Ledger):
             if rnd.collecting:
                 if self.now >= rnd.deadline + self.lag or self._everyone_answered(rnd):
                     closing.append(rnd)
-                elif self._waiting(rnd) and self.now - rnd.last_announce >= self.config.announce_retry_s:
+                elif self._waiting(rnd) and self._resend_due(rnd.last_announce, self.config.announce_retry_s):
                     rnd.last_announce = self.now
                     self._out.append(Announce(rnd.announcement))
-            elif rnd.candidate is not None and self.now - rnd.last_sent >= self.config.award_retry_s:
+            elif rnd.candidate is not None and self._resend_due(rnd.last_sent, self.config.award_retry_s):
                 if rnd.attempts >= self.config.award_attempts:
                     self.counters.no_ack += 1
                     rnd.declined.add(rnd.candidate)
@@ -266,6 +266,12 @@ class Auctioneer(Ledger):
         if closing:
             self._close_all(closing)
         self._announce_due()
+
+    def _resend_due(self, since: float, period: float) -> bool:
+        """A re-send is due ``period`` after ``since``, never before an answer could be back: in lockstep a robot
+        acts on our message one lag after its stamp and we on its answer one lag later, so a re-send within
+        two lags (0.8 s with 0.2 s steps) only makes every robot answer twice."""
+        return self.now - since >= max(period, 2 * self.lag + 1e-6)
 
     def _room(self, robot: str) -> bool:
         return not self.is_busy(robot) and robot not in self.distressed
@@ -333,7 +339,7 @@ class Auctioneer(Ledger):
             robot = won.get(rnd.task_id)
             if robot is not None:
                 rnd.ranking = [x for x in rnd.ranking if x[1] == robot] + [x for x in rnd.ranking if x[1] != robot]
-                self._award_next(rnd, "")
+                self._award_next(rnd, f"joint close of {len(closing)} rounds")
             elif rnd.ranking or rnd.had_finite_bids():
                 self._rematch_later(rnd, "its bidders went to other rounds" if rnd.ranking else "stale bids only")
             else:

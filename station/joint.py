@@ -1,10 +1,15 @@
 """The joint close: which robot wins which of the rounds that close in the same step.
 
-The pairs (round, robot) of every finite, valid bid are taken best first, one award per robot and per
-round. What orders them is the predicted minutes until the robot reaches the task's start (the rest of
-its current task, then the first leg of its BID), when every bid carries its legs: a task's own legs are
-the same whoever does it, so they should not decide between tasks, and within one task this ranks robots
-as their BIDs do. Without legs it is the BID. Ties go to the higher-priority round, then the lower robot id.
+Within one task robots rank exactly as their BIDs do: each round's candidate is its lowest finite, valid
+BID among the robots no round of this batch took yet (ties to the lower robot id). Across tasks, the
+candidate that would reach its task's start soonest is awarded first (the predicted minutes of the rest
+of its current task, then the first leg of its BID), when every bid carries its legs; a task's own legs
+are the same whoever does it, so they should not decide which task is served first. Without legs it is
+the BID. Ties go to the lower BID, then the higher-priority round, then the lower robot id. Then every
+round left draws its candidate again from the robots left, and so on: one award per robot and per round.
+
+The cost of ranking by BID within a task: the robot that would arrive first can lose a task to one that
+arrives later but finishes it with a lower dB x dT (a faster or better-charged robot further away).
 """
 
 from __future__ import annotations
@@ -25,13 +30,21 @@ def winners(closing: list[Round], eligible: Callable[[Round, str], bool]) -> dic
     """task id -> the robot it goes to, for the ``closing`` rounds (ranked, in priority order)."""
     order = {rnd.task_id: i for i, rnd in enumerate(closing)}
     reach = _reach_key(closing)
-    pairs = sorted((reach(rnd, robot, v), v, order[rnd.task_id], robot, rnd) for rnd in closing
-                   for v, robot in rnd.ranking)  # fmt: skip
     taken: set[str] = set()
     won: dict[str, str] = {}
-    for _k, _v, _i, robot, rnd in pairs:
-        if rnd.task_id in won or robot in taken or not eligible(rnd, robot):
-            continue
-        won[rnd.task_id] = robot
-        taken.add(robot)
-    return won
+    while True:
+        best = None
+        for rnd in closing:
+            if rnd.task_id in won:
+                continue
+            # the round's candidate: its best BID among the robots left (ranking is sorted by BID, robot)
+            cand = next(((v, r) for v, r in rnd.ranking if r not in taken and eligible(rnd, r)), None)
+            if cand is None:
+                continue
+            key = (reach(rnd, cand[1], cand[0]), cand[0], order[rnd.task_id], cand[1])
+            if best is None or key < best[0]:
+                best = (key, rnd.task_id, cand[1])
+        if best is None:
+            return won
+        won[best[1]] = best[2]
+        taken.add(best[2])

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 from protocol.lease import LEASE_S, REAUCTION_MARGIN_S
 from protocol.messages import AuctionAnnouncement, Award, Bid, BidKind, TaskStatus
+from protocol.profiles import default as _profile
 
 from .records import TaskEntry, round_id
 
@@ -36,9 +37,9 @@ class AuctionConfig:
     #: After a restart, how long a holder may take to show up alive before its task is re-auctioned.
     recover_grace_s: float = 2.0
     #: Tasks a robot may hold at once: 1 under way + queue depth (robots queue one task: 2). 1 = one task.
-    robot_capacity: int = 2
-    #: Award rounds that close in the same step jointly (False: each round on its own, in order).
-    joint: bool = True
+    robot_capacity: int = _profile("robot_capacity")
+    #: Award rounds that close in the same step jointly (False: each round on its own, in order; ``joint.py``).
+    joint: bool = _profile("joint")
     #: A holder's tasks are re-auctioned only after it was silent this long (protocol/lease.py).
     holder_silence_s: float = LEASE_S + REAUCTION_MARGIN_S
 
