@@ -108,8 +108,8 @@ def run(
         typer.echo(f"no results (logs in {out}/logs/)", err=True)
     sys.stdout.flush()
     if runner.lingering:
-        until = "Ctrl-C" if dashboard_linger is None else f"{dashboard_linger:g} s"
-        typer.echo(f"dashboard: serving the final state at {runner.dashboard_url} for {until}")
+        until = "until Ctrl-C" if dashboard_linger is None else f"for {dashboard_linger:g} s"
+        typer.echo(f"dashboard: serving the final state at {runner.dashboard_url} {until}")
         runner.linger(dashboard_linger)
     raise typer.Exit(code)
 
