@@ -213,8 +213,8 @@ def _node(client: Client):
 
     try:
         return Node(client.settings(), client.fleet, "client", f"cli-{os.getpid()}")
-    except TransportError as exc:
-        _fail(str(exc))
+    except TransportError as exc:  # 2 when no router answers, as every command exits
+        _fail(str(exc), exc.exit_code)
 
 
 def _pick_station(node) -> str:

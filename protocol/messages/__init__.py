@@ -37,6 +37,7 @@ from .robot import (
 )
 from .station import DockAction, DockGrant, DockRequest, DockReservation, HelpList, HelpQuery, HelpRecord, StationInfo
 from .task import (
+    HISTORY_MAX,
     Drop,
     GoTo,
     Handover,
@@ -44,6 +45,7 @@ from .task import (
     SubmitReply,
     SubTask,
     Task,
+    TaskEvent,
     TaskHeader,
     TaskList,
     TaskProgress,

@@ -14,7 +14,7 @@ import msgspec
 #: new fields always have defaults, so older payloads keep decoding.
 SCHEMA_MAJOR = 1
 #: Minor schema version, bumped for every additive change.
-SCHEMA_MINOR = 1
+SCHEMA_MINOR = 2
 
 #: Identifier of a robot, station, world or task: safe inside a Zenoh key.
 Id = Annotated[str, msgspec.Meta(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")]

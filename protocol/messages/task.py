@@ -151,6 +151,22 @@ class SubmitReply(Message, kw_only=True):
     station: Id | None = None
     error: str = ""
     field: str = ""
+    #: Accepted, but something the submitter should know (1.2): no live robot has a required capability.
+    warning: str = ""
+
+
+#: At most this many events in ``TaskRecord.history`` (the newest); ``btfleet tasks audit`` has them all.
+HISTORY_MAX = 500
+
+
+class TaskEvent(msgspec.Struct, kw_only=True, array_like=True):
+    """One line of a task's audit trail (1.2): when, the state it entered, the robot, the round, and why."""
+
+    t: SimTime
+    state: TaskState
+    robot: Id | None = None
+    round: Count = 0
+    reason: str = ""
 
 
 class TaskRecord(msgspec.Struct, kw_only=True):
@@ -163,6 +179,11 @@ class TaskRecord(msgspec.Struct, kw_only=True):
     progress: Annotated[float, msgspec.Meta(ge=0, le=1)] = 0.0
     updated: SimTime = 0.0
     reason: str = ""
+    #: The robots' answers of its last round without a finite bid, e.g. "r1, r2 CANNOT: unmet requirements:
+    #: warp_drive" (1.2); empty once a robot bid for it.
+    answers: str = ""
+    #: Its audit trail, oldest first, when the query asked for it (``TaskQuery.history``, 1.2).
+    history: Annotated[list[TaskEvent], msgspec.Meta(max_length=HISTORY_MAX)] = []
 
 
 class TaskQuery(Message, kw_only=True):
@@ -170,6 +191,8 @@ class TaskQuery(Message, kw_only=True):
 
     task_id: TaskId | None = None
     states: list[TaskState] = []
+    #: Send each task's audit trail along (``TaskRecord.history``, 1.2): ``btfleet tasks show`` asks for it.
+    history: bool = False
 
 
 class TaskList(Message, kw_only=True):

@@ -79,7 +79,7 @@ class ZenohWorldPlatform(Platform):
                 self.epoch = answer.epoch
                 return answer.spawn
             if isinstance(answer, RegistrationReply):
-                raise PlatformError(f"world refused robot {self.registration.robot}: {answer.error} {answer.field}")
+                raise PlatformError(f"world refused robot {self.registration.robot}: {answer.error}")
             if isinstance(answer, ErrorReply):
                 raise PlatformError(f"world registration failed: {answer.error}")
         raise PlatformError(f"no world answered the registration of {self.registration.robot} within {timeout} s")
