@@ -39,7 +39,7 @@ from protocol.ros2 import names
 from protocol.ros2.graph import RosGraph, RosInputError, read
 from protocol.ros2.names import RosSample
 from protocol.transport import Node
-from robot_agent.platforms.base import Platform, PlatformError
+from robot_agent.platforms.base import PlatformError, StatePlatform, check_velocity
 from robot_agent.platforms.world import ZenohWorldPlatform
 
 log = logging.getLogger("btfleet.robot.ros2")
@@ -105,7 +105,7 @@ def _inverse(a: tuple) -> tuple[float, float, float]:
     return -c * a[0] - s * a[1], s * a[0] - c * a[1], -a[2]
 
 
-class Ros2Platform(Platform):
+class Ros2Platform(StatePlatform):
     """A ROS 2 robot: ``connect`` waits for its first odometry; ``state`` mirrors the latest topics."""
 
     def __init__(self, node: Node, registration: RobotRegistration, timeout: float, settings: Ros2Settings,
@@ -269,39 +269,16 @@ class Ros2Platform(Platform):
                           collisions=Collisions(), scan=self._scan, immobile=pct <= 0.0 and not charging,
                           stamp=stamp, step=step)  # fmt: skip
 
-    def _require_state(self) -> RobotState:
-        state = self.state
-        if state is None:
-            raise PlatformError(f"no odometry from {self.topics['odom']} yet")
-        return state
+    def _no_state(self) -> str:
+        return f"no odometry from {self.topics['odom']} yet"
 
-    # The five features -------------------------------------------------------------------------------------------
+    # Velocity control (the readings are StatePlatform's, off ``state``) --------------------------------------------
     def send_velocity(self, v: float, w: float) -> None:
-        if not (math.isfinite(v) and math.isfinite(w)):
-            raise PlatformError(f"refusing non-finite velocity command v={v} w={w}")
+        check_velocity(v, w)
         if self.settings.twist_stamped:
             self._cmd.put(m.twist_stamped(time.time_ns(), "base_link", v, w))
         else:
             self._cmd.put(m.twist(v, w))
-
-    def pose(self) -> Pose:
-        return self._require_state().pose
-
-    def velocity(self) -> Twist:
-        return self._require_state().velocity
-
-    def battery_pct(self) -> float:
-        return self._require_state().battery_pct
-
-    def scan(self) -> RangeScan:
-        return self._require_state().scan
-
-    def docked(self) -> bool:
-        return self._require_state().docked
-
-    def immobile(self) -> bool:
-        state = self.state
-        return state is not None and state.immobile
 
     def odometer_m(self) -> float:
         return self._odometer

@@ -6,7 +6,6 @@ on the robot's own key. It is fed by the robot's single inbox.
 
 from __future__ import annotations
 
-import math
 import time
 
 import msgspec
@@ -17,19 +16,17 @@ from protocol.messages import (
     MapRequest,
     OccupancyGrid,
     Pose,
-    RangeScan,
     RegistrationReply,
     RobotRegistration,
     RobotResume,
     RobotState,
-    Twist,
     VelocityCommand,
 )
 from protocol.transport import Node
-from robot_agent.platforms.base import Platform, PlatformError
+from robot_agent.platforms.base import PlatformError, StatePlatform, check_velocity
 
 
-class ZenohWorldPlatform(Platform):
+class ZenohWorldPlatform(StatePlatform):
     """The btfleet world over Zenoh: registers a body, then mirrors the latest ``RobotState``."""
 
     def __init__(self, node: Node, registration: RobotRegistration, timeout: float = 10.0) -> None:
@@ -90,8 +87,7 @@ class ZenohWorldPlatform(Platform):
             self.state = state
 
     def send_velocity(self, v: float, w: float) -> None:
-        if not (math.isfinite(v) and math.isfinite(w)):
-            raise PlatformError(f"refusing non-finite velocity command v={v} w={w}")
+        check_velocity(v, w)
         self._seq += 1
         stamp = self.state.stamp if self.state else 0.0
         cmd = VelocityCommand(robot=self.registration.robot, v=v, w=w, stamp=stamp, seq=self._seq)
@@ -107,28 +103,8 @@ class ZenohWorldPlatform(Platform):
                 raise PlatformError(f"the world served no map within {self._timeout} s")
         return self._map
 
-    def _require_state(self) -> RobotState:
-        if self.state is None:
-            raise PlatformError("no RobotState received from the world yet")
-        return self.state
-
-    def pose(self) -> Pose:
-        return self._require_state().pose
-
-    def velocity(self) -> Twist:
-        return self._require_state().velocity
-
-    def battery_pct(self) -> float:
-        return self._require_state().battery_pct
-
-    def scan(self) -> RangeScan:
-        return self._require_state().scan
-
-    def docked(self) -> bool:
-        return self._require_state().docked
-
-    def immobile(self) -> bool:
-        return self.state is not None and self.state.immobile
+    def _no_state(self) -> str:
+        return "no RobotState received from the world yet"
 
     def odometer_m(self) -> float:
         return self.state.odometer_m if self.state is not None else 0.0
