@@ -152,6 +152,15 @@ class Auctioneer(Ledger):
         self._drop_candidate(robot, "called for help")
         self._pump()
 
+    def give_up(self, task_id: str, why: str) -> None:
+        """End a task of ours that cannot be done (``station.deadlines``): failed, with ``why``."""
+        entry = self.tasks.get(task_id)
+        if entry is not None and not entry.terminal:
+            self.rounds.pop(task_id, None)
+            entry.awarding = False
+            self._change(entry, TaskState.FAILED, why)
+            self._pump()
+
     def _drop_candidate(self, robot: str, why: str) -> None:
         """Rounds being awarded to ``robot`` go to their next bidder."""
         for rnd in list(self.rounds.values()):
@@ -421,7 +430,8 @@ class Auctioneer(Ledger):
 
     def _no_bid(self, entry: TaskEntry, rnd: Round) -> None:
         del self.rounds[entry.id]
-        answers = f"{len(rnd.bids)} answer(s), none finite" if rnd.bids else "no answer"
+        self.answers[entry.id] = rnd.answers()
+        answers = f"{len(rnd.bids)} answer(s), none finite ({self.answers[entry.id]})" if rnd.bids else "no answer"
         self._requeue(entry, f"round {rnd.round}: {answers}", 1)
 
     def _requeue(self, entry: TaskEntry, why: str, no_bid: int) -> None:

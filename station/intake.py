@@ -1,9 +1,8 @@
 """Task intake: check a TaskSubmission against the map and turn it into a Task with the station's header.
 
-A refused submission raises ``IntakeError`` naming the field and what is
-wrong; nothing is written. The area comes from the world's map (bounds and
-free cells) or from explicit ``--bounds``; without either, points are not
-checked and the station says so at start.
+A refused submission raises ``IntakeError`` naming the field and what is wrong; nothing is written. The area
+comes from the world's map (bounds, free cells, and where a robot can stop and be reached: ``station.reach``)
+or from explicit ``--bounds``; without either, points are not checked and the station says so at start.
 """
 
 from __future__ import annotations
@@ -28,6 +27,8 @@ from protocol.messages import (
     TaskSubmission,
     Wait,
 )
+
+from .reach import Reach
 
 CAPABILITY = re.compile(r"^[a-z][a-z0-9_]{0,31}$")
 
@@ -62,12 +63,21 @@ class Area:
 
     bounds: Bounds
     grid: OccupancyGrid | None = None
+    #: Where a robot can stop and be reached (``station.reach``), with the grid.
+    reach: Reach | None = None
 
     @classmethod
-    def from_grid(cls, grid: OccupancyGrid) -> Area:
+    def from_grid(cls, grid: OccupancyGrid, seeds: list[tuple[float, float]] = ()) -> Area:
+        """The map's area; a point must also be reachable from ``seeds`` (stations and docks) on it."""
         info = grid.info
         x0, y0 = info.origin.x, info.origin.y
-        return cls(Bounds(x0, y0, x0 + info.width * info.resolution, y0 + info.height * info.resolution), grid)
+        seeds = [
+            *seeds,
+            *((s.pose.x, s.pose.y) for s in grid.stations),
+            *((d.x, d.y) for s in grid.stations for d in s.docks),
+        ]
+        bounds = Bounds(x0, y0, x0 + info.width * info.resolution, y0 + info.height * info.resolution)
+        return cls(bounds, grid, Reach(grid, seeds))
 
     def problem(self, p: Point) -> str | None:
         """Why ``p`` is not a place a robot can go, or None."""
@@ -86,7 +96,7 @@ class Area:
             return f"({p.x:g}, {p.y:g}) lies in an unknown cell of map {info.name!r}"
         if cell >= 50:
             return f"({p.x:g}, {p.y:g}) lies in an occupied cell of map {info.name!r}"
-        return None
+        return self.reach.problem(p.x, p.y) if self.reach is not None else None
 
 
 def parse_point(text: str, what: str = "point") -> Point:

@@ -36,6 +36,9 @@ class Ledger:
         self.busy_elsewhere: dict[str, dict[str, float]] = {}
         #: robot -> when its plan last changed (it accepted a task): bids stamped before are stale.
         self.plan_changed: dict[str, float] = {}
+        #: task id -> the robots' answers of its last round without a finite bid (``Round.answers``); kept
+        #: until a robot takes the task, shown by ``btfleet tasks list`` (in memory: the next round refills it).
+        self.answers: dict[str, str] = {}
         self.now: float | None = None
         self._out: list[Effect] = []
 
@@ -109,6 +112,8 @@ class Ledger:
                     del self._held_by[robot]
         if entry.held and entry.robot and entry.id not in self._held_by.get(entry.robot, ()):
             self._held_by.setdefault(entry.robot, []).append(entry.id)
+        if entry.held:  # a robot took it: the answers of the rounds nobody took are history
+            self.answers.pop(entry.id, None)
         if state == TaskState.QUEUED:
             self._queued.add(entry.id)
         else:

@@ -32,6 +32,10 @@ class AuctionConfig:
     max_parallel: int = 8
     #: Give a task up (failed) after this many rounds; 0 never gives up.
     max_rounds: int = 0
+    #: Fail a task after this many "stuck" help calls on the way to the same point of it (0: never).
+    stuck_limit: int = 3
+    #: Fail a waiting task once no live robot has met its requirements for this long (0: never).
+    unmet_deadline_s: float = 120.0
     #: How long another station's or a robot's word that a robot holds a task counts without a repeat.
     busy_ttl_s: float = 10.0
     #: After a restart, how long a holder may take to show up alive before its task is re-auctioned.
@@ -115,6 +119,15 @@ class Round:
     def had_finite_bids(self) -> bool:
         """Some robot bid a finite BID (all of them stale, when none is valid)."""
         return any(b.kind == BidKind.BID and math.isfinite(b.value) for b in self.bids.values())
+
+    def answers(self) -> str:
+        """The robots' answers without a finite BID, robots grouped by reason: ``r1, r2 CANNOT: unmet
+        requirements: lift; r3 CANNOT: battery`` (what ``btfleet tasks list`` shows of a round nobody took)."""
+        by_reason: dict[str, list[str]] = {}
+        for b in sorted(self.bids.values(), key=lambda b: b.robot):
+            if b.kind == BidKind.CANNOT or not math.isfinite(b.value):
+                by_reason.setdefault(b.reason or "no reason given", []).append(b.robot)
+        return "; ".join(f"{', '.join(robots)} CANNOT: {why}" for why, robots in by_reason.items())
 
 
 @dataclass

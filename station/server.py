@@ -22,11 +22,14 @@ import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import msgspec
+
 from protocol import keys
 from protocol.codec import ProtocolError, decode, encode
 from protocol.keys import WORLD_ID
 from protocol.lockstep import Participant, Roster, StepGate
 from protocol.messages import (
+    HISTORY_MAX,
     Clock,
     ClockMode,
     ErrorReply,
@@ -36,16 +39,20 @@ from protocol.messages import (
     Pose,
     StationInfo,
     SubmitReply,
+    TaskEvent,
     TaskList,
     TaskQuery,
+    TaskState,
     TaskSubmission,
     WorldEventKind,
 )
 from protocol.transport import Envelope, LivelinessChange, Node, TransportSettings
 
 from .auctioneer import Auctioneer
+from .deadlines import Deadlines
 from .docks import Docks, ring
 from .help import HelpDesk
+from .identity import check_unique
 from .intake import Area, Bounds, IntakeError, build_task, check
 from .legs import LegPlanner
 from .records import Event, TaskEntry
@@ -82,11 +89,14 @@ class StationServer:
         self.cfg = config
         self.node = Node(settings, config.fleet, "station", config.id)  # first: no database without a router
         try:
+            check_unique(self.node, config.id)  # nor while another live process is this station
             self.store = Store(config.db, config.id, config.sync)
         except Exception:
             self.node.close()
             raise
         self.auction = Auctioneer(config.id, config.auction, self.store.tasks())
+        #: Tasks that end instead of waiting forever (stuck at one goal, requirements nobody meets).
+        self.deadlines = Deadlines(self.auction)
         self.help = HelpDesk(self.store.help_calls())
         self.docks = Docks(config.id, ring(config.pose, config.docks), self.store.docks())
         self.docks.set_spots(waiting_spots(None, config.pose, self.docks.positions))  # the map's, once it answers
@@ -234,12 +244,14 @@ class StationServer:
         elif topic is keys.TASK_STATUS:
             a.status_seen(msg, parts.role, parts.speaker)
         elif topic is keys.ROBOT_INFO:
+            self.deadlines.capabilities.heard(msg)
             a.robot_info(msg)
         elif topic is keys.ANNOUNCE:
             a.transfer_announced(msg, parts.speaker)
         elif topic is keys.HELP:
             if self.help.call(msg, a.t):
                 log.warning("help call from %s (%s) at (%.2f, %.2f)", msg.robot, msg.reason, msg.pose.x, msg.pose.y)
+                self.deadlines.help_call(msg)  # stuck at the same point too often: the task fails first
                 a.robot_in_distress(msg.robot, msg.task_id, f"{msg.reason}: {msg.text}" if msg.text else msg.reason)
         elif topic is keys.DOCK_REQUEST:
             self._dock_answers(self.docks.request(msg, a.t))
@@ -271,6 +283,7 @@ class StationServer:
                 self._joins(lockstep=False)
             return
         log.warning("robot %s vanished (liveliness)", robot)
+        self.deadlines.capabilities.lost(robot)
         self.auction.robot_lost(robot)
         self._dock_answers(self.docks.robot_gone(robot, self.auction.t))
 
@@ -294,6 +307,7 @@ class StationServer:
                 self._safely(self._handle, item)
         self.auction.clock(clock.t)
         t = self.auction.t
+        self.deadlines.tick(t)
         if self._dock_suspects:
             if self._dock_grace_until is None:
                 self._dock_grace_until = t + self.cfg.auction.recover_grace_s
@@ -327,7 +341,8 @@ class StationServer:
             self.node.reply(item, SubmitReply(ok=False, station=self.cfg.id, error=str(exc), field=exc.field))
             return
         entry, _ = self._accept(sub)  # committed before the reply
-        self.node.reply(item, SubmitReply(ok=True, task_id=entry.id, station=self.cfg.id))
+        warning = self.deadlines.warning(sub.requirements, self.cfg.id)
+        self.node.reply(item, SubmitReply(ok=True, task_id=entry.id, station=self.cfg.id, warning=warning))
 
     def _accept(self, sub: TaskSubmission) -> tuple[TaskEntry, bool]:
         now = self.auction.t
@@ -361,11 +376,20 @@ class StationServer:
 
     def _tasks(self, q: TaskQuery) -> TaskList:
         records = [
-            e.record()
+            msgspec.structs.replace(e.record(), answers=self.auction.answers.get(e.id, ""), history=self._history(q, e))
             for e in self.auction.tasks.values()
             if (q.task_id is None or e.id == q.task_id) and (not q.states or e.state in q.states)
         ]
         return TaskList(station=self.cfg.id, tasks=records)
+
+    def _history(self, q: TaskQuery, entry: TaskEntry) -> list[TaskEvent]:
+        """The task's audit trail (its newest ``HISTORY_MAX`` events) when the query asks for one task's."""
+        if not (q.history and q.task_id):
+            return []
+        trail = self.store.events(entry.id)[-HISTORY_MAX:]
+        return [
+            TaskEvent(t=e.t, state=TaskState(e.state), robot=e.robot, round=e.round, reason=e.reason) for e in trail
+        ]
 
     # The world's map -----------------------------------------------------------------------------------
     def _ask_map(self) -> None:
@@ -387,7 +411,8 @@ class StationServer:
         except ProtocolError:
             log.warning("the world's map reply is not a map: %s", decode(data, ErrorReply, key).error)
             return
-        self.area = Area.from_grid(grid)
+        seeds = [(self.cfg.pose.x, self.cfg.pose.y), *((d.x, d.y) for d in self.docks.positions)]
+        self.area = Area.from_grid(grid, seeds)  # points a robot can stop at, reachable from the stations
         try:  # the task's own legs go with its announcements (station.legs); without them robots plan them
             self.auction.legs = LegPlanner(grid).legs
         except ValueError as exc:

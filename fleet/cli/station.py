@@ -51,6 +51,14 @@ def station(
     max_rounds: Annotated[
         int, typer.Option("--max-rounds", help="Fail a task after N rounds (0: never).", min=0, max=1_000_000)
     ] = _A.max_rounds,
+    stuck_limit: Annotated[
+        int,
+        typer.Option("--stuck-limit", help='Fail a task after N "stuck" help calls at one goal (0: never).', min=0),
+    ] = _A.stuck_limit,
+    unmet_deadline: Annotated[
+        float,
+        typer.Option("--unmet-deadline", help="Fail a task no live robot can do after (sim s; 0: never)."),
+    ] = _A.unmet_deadline_s,
     robot_capacity: Annotated[
         int,
         typer.Option("--robot-capacity", help="Tasks a robot may hold: 1 under way + queued (1: one).", min=1, max=2),
@@ -70,6 +78,7 @@ def station(
     """Run a station: task intake, auctions, charging docks and help calls, on a durable database."""
     from protocol.logs import setup_logging
     from protocol.transport import TransportError, check_certificate
+    from station.identity import IdTaken
     from station.intake import IntakeError, parse_bounds
     from station.scenario import ScenarioError, load_tasks
     from station.server import StationConfig, StationServer
@@ -85,6 +94,8 @@ def station(
         backoff_max_s=backoff_max,
         max_parallel=max_parallel,
         max_rounds=max_rounds,
+        stuck_limit=stuck_limit,
+        unmet_deadline_s=unmet_deadline,
         robot_capacity=robot_capacity,
         joint=joint,
     )
@@ -100,7 +111,7 @@ def station(
         server = StationServer(cfg, settings)
         if preload:
             server.preload(preload, tasks_file.name)
-    except (IntakeError, ScenarioError, StoreError, TransportError) as exc:
+    except (IntakeError, ScenarioError, StoreError, TransportError, IdTaken) as exc:
         _fail(str(exc))
     server.run()
 
@@ -131,6 +142,8 @@ def _timing_problem(auction: AuctionConfig) -> str | None:
     for name, value in seconds.items():
         if not (math.isfinite(value) and 0 < value <= 86400):
             return f"{name} {value:g}: must be a number of simulated seconds in (0, 86400]"
+    if not (math.isfinite(auction.unmet_deadline_s) and 0 <= auction.unmet_deadline_s <= 1e9):
+        return f"--unmet-deadline {auction.unmet_deadline_s:g}: must be simulated seconds, 0 (never) or more"
     if auction.backoff_max_s < auction.backoff_base_s:
         return f"--backoff-max {auction.backoff_max_s:g} is shorter than --backoff-base {auction.backoff_base_s:g}"
     return None

@@ -64,6 +64,8 @@ def submit(
         if not reply.ok:
             _fail(f"station {reply.station} refused the task: {reply.error}")
         typer.echo(reply.task_id)
+        if reply.warning:  # accepted all the same: the id on stdout, the warning on stderr
+            typer.echo(f"warning: {reply.warning}", err=True)
 
 
 def _submission(start, goal, requires, priority, subtasks, release):
@@ -121,14 +123,20 @@ def list_tasks(
         h = r.task.header
         typer.echo(
             f"{h.id:<14}{r.state.value:<14}{r.robot or '-':<10}{r.round:>5}{r.progress:>7.0%}  {h.priority:>4}  "
-            f"({h.start.x:g}, {h.start.y:g}) -> ({h.goal.x:g}, {h.goal.y:g})" + (f"  [{r.reason}]" if r.reason else "")
+            f"({h.start.x:g}, {h.start.y:g}) -> ({h.goal.x:g}, {h.goal.y:g})"
+            + (f"  [{r.reason}]" if r.reason else "")
+            + (f"  last answers: {r.answers}" if r.answers and r.answers not in r.reason else "")
         )
 
 
 @tasks_app.command("show")
 @client_command(timeout=2.0)
-def show(client: Client, task_id: Annotated[str, typer.Argument(help="Task id, e.g. s1-0007.")]) -> None:
-    """Show one task: header, sub-tasks with done flags, state, holder and round."""
+def show(
+    client: Client,
+    task_id: Annotated[str, typer.Argument(help="Task id, e.g. s1-0007.")],
+    json_out: Annotated[bool, typer.Option("--json", help="The station's record as JSON, history included.")] = False,
+) -> None:
+    """Show one task: header, state and holder, sub-tasks with done flags, and its history of rounds."""
     import json
 
     import msgspec
@@ -137,7 +145,8 @@ def show(client: Client, task_id: Annotated[str, typer.Argument(help="Task id, e
     from protocol.messages import TaskQuery
 
     try:
-        query = msgspec.msgpack.decode(msgspec.msgpack.encode(TaskQuery(task_id=task_id)), type=TaskQuery)
+        query = TaskQuery(task_id=task_id, history=True)
+        query = msgspec.msgpack.decode(msgspec.msgpack.encode(query), type=TaskQuery)
     except msgspec.ValidationError:
         _fail(f"{task_id!r} is not a task id (e.g. s1-0007)")
     with _node(client) as node:
@@ -146,7 +155,10 @@ def show(client: Client, task_id: Annotated[str, typer.Argument(help="Task id, e
     if not found:
         _fail(f"no live station knows task {task_id}")
     st, r = found[0]
-    typer.echo(json.dumps({"station": st, **to_jsonable(_record_dict(r))}, indent=2))
+    if json_out:
+        typer.echo(json.dumps({"station": st, **to_jsonable(_record_dict(r))}, indent=2))
+    else:
+        typer.echo(_render(st, r))
 
 
 @tasks_app.command("audit")
@@ -246,6 +258,36 @@ def _ask_tasks(node, query, timeout):
     if not lists:
         _fail(f"no station answered in fleet {node.keys.fleet!r} within {timeout:g} s")
     return lists
+
+
+def _render(station: str, r) -> str:
+    """``tasks show``'s human view: the header, state and holder, the sub-tasks with their done flags, then
+    the history (every recorded change: round, state, robot and why)."""
+    import msgspec
+
+    h = r.task.header
+    lines = [
+        f"task {h.id} of station {station}: {r.state.value}, round {r.round}, holder {r.robot or '-'}, "
+        f"{r.progress:.0%} done (updated t={r.updated:.2f} s)",
+        f"  from ({h.start.x:g}, {h.start.y:g}) to ({h.goal.x:g}, {h.goal.y:g}), priority {h.priority}, "
+        f"requires {', '.join(h.requirements) or 'nothing'}, created t={h.created:.2f} s",
+    ]
+    if r.reason:
+        lines.append(f"  why: {r.reason}")
+    if r.answers and r.answers not in r.reason:
+        lines.append(f"  last answers: {r.answers}")
+    lines.append("sub-tasks:")
+    for i, sub in enumerate(r.task.body):
+        fields = {k: v for k, v in msgspec.to_builtins(sub).items() if k not in ("kind", "done")}
+        at = f" ({fields.pop('x'):g}, {fields.pop('y'):g})" if "x" in fields else ""
+        rest = "".join(f" {k}={v:g}" if isinstance(v, float) else f" {k}={v}" for k, v in fields.items())
+        lines.append(f"  [{'x' if sub.done else ' '}] {i + 1}. {type(sub).__name__.lower()}{at}{rest}")
+    lines.append("history:" if r.history else "history: none recorded")
+    if r.history:
+        lines.append(f"  {'t (s)':>9}  {'round':>5}  {'state':<13}{'robot':<10}why")
+    for e in r.history:
+        lines.append(f"  {e.t:>9.2f}  {e.round:>5}  {e.state.value:<13}{e.robot or '-':<10}{e.reason}")
+    return "\n".join(lines)
 
 
 def _builtins(obj) -> dict:

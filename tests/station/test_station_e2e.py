@@ -173,8 +173,10 @@ def test_cli_submit_list_show_help_and_audit(rig, make_node):
     assert bad_body.returncode == 1 and "unknown kind 'fly'" in bad_body.stderr
     listing = rig.cli("tasks", "list")
     assert listing.returncode == 0 and "s1-0001" in listing.stdout and "s1-0002" not in listing.stdout
-    shown = rig.cli("tasks", "show", "s1-0001")
+    shown = rig.cli("tasks", "show", "s1-0001", "--json")
     assert shown.returncode == 0 and '"requirements": [\n        "lift"' in shown.stdout, shown.stdout
+    human = rig.cli("tasks", "show", "s1-0001").stdout
+    assert human.startswith("task s1-0001 of station s1: queued") and "requires lift" in human, human
     robot = make_node("robot", "r7")
     call = HelpCall(robot="r7", pose=Pose(x=3.5, y=-1), reason=HelpReason.BATTERY, text="empty")
     wait_until(lambda: robot.publish(keys.HELP, call) or "r7" in rig.cli("help", "list").stdout, 20, "the help call")

@@ -32,6 +32,7 @@ from protocol.messages import (
     BidKind,
     Clock,
     Pose,
+    RobotInfo,
     TaskProgress,
     TaskState,
     TaskStatus,
@@ -62,8 +63,13 @@ class Bidder:
         ack: bool = True,
         bid_t: float | None = None,
         log: Callable[[str], None] | None = None,
+        capabilities: list[str] | None = None,
     ) -> None:
         self.node, self.value, self.step_s = node, value, step_s
+        #: With capabilities, it says what it can do as robots do (RobotInfo every simulated second) and
+        #: answers CANNOT for a task that requires more, with the robot's reason.
+        self.capabilities = capabilities
+        self._info_at = -math.inf
         self.silent, self.decline, self.ack_awards, self.bid_t = silent, decline, ack, bid_t
         self.log = log or (lambda _line: None)
         self.id = node.id
@@ -116,6 +122,9 @@ class Bidder:
         if isinstance(msg, Clock):
             self.now = msg.t
             self._work()
+            if self.capabilities is not None and self.now - self._info_at >= 1.0:
+                self._info_at = self.now
+                self.node.publish(keys.ROBOT_INFO, RobotInfo(robot=self.id, capabilities=self.capabilities, t=self.now))
         elif isinstance(msg, AuctionAnnouncement):
             self._on_announce(msg)
         elif isinstance(msg, Award):
@@ -129,7 +138,11 @@ class Bidder:
         if self.silent:
             return
         value = self.value(ann) if callable(self.value) else self.value
-        cannot = self.holding is not None or not math.isfinite(value)
+        missing = (
+            [c for c in ann.task.requirements if c not in self.capabilities] if self.capabilities is not None else []
+        )
+        cannot = self.holding is not None or not math.isfinite(value) or bool(missing)
+        why = f"unmet requirements: {', '.join(missing)}" if missing else ("holding a task" if self.holding else "")
         bid = Bid(
             auction_id=ann.auction_id,
             round=ann.round,
@@ -138,7 +151,7 @@ class Bidder:
             value=math.inf if cannot else value,
             pose=Pose(x=0, y=0),
             battery_pct=90,
-            reason="holding a task" if self.holding else "",
+            reason=why,
             t=self.bid_t if self.bid_t is not None else self.now,
         )
         self.node.publish(keys.BID, bid, subject=ann.auctioneer)
