@@ -13,6 +13,7 @@ from typing import Any, TypeVar
 import msgspec
 
 from .messages import SCHEMA_MAJOR, Message
+from .messages.common import validation_reason
 
 M = TypeVar("M", bound=Message)
 
@@ -44,7 +45,9 @@ def decode(data: bytes | bytearray | memoryview, type_: type[M], key: str = "") 
         decoder = _decoders[type_] = msgspec.msgpack.Decoder(type_)
     try:
         msg = decoder.decode(data)
-    except msgspec.DecodeError as exc:  # ValidationError is a subclass
+    except msgspec.ValidationError as exc:
+        raise ProtocolError(key, type_.__name__, _reason(exc, data)) from None
+    except msgspec.DecodeError as exc:
         raise ProtocolError(key, type_.__name__, str(exc)) from None
     if msg.version != SCHEMA_MAJOR:
         raise ProtocolError(
@@ -53,6 +56,14 @@ def decode(data: bytes | bytearray | memoryview, type_: type[M], key: str = "") 
             f"schema major version {msg.version} is not supported (this build speaks {SCHEMA_MAJOR})",
         )
     return msg
+
+
+def _reason(exc: msgspec.ValidationError, data) -> str:
+    """Why a payload was refused; only then is it decoded again, untyped, to name a NaN as such."""
+    try:
+        return validation_reason(exc, msgspec.msgpack.decode(data))
+    except msgspec.DecodeError:
+        return str(exc)
 
 
 def _finite_or_named(value: Any) -> Any:

@@ -47,7 +47,13 @@ _RUST_SOURCE = re.compile(r"\s+at\s+\S+\.rs:\d+\.?")
 
 
 class TransportError(RuntimeError):
-    """Settings that cannot open a session, with the reason."""
+    """Settings that cannot open a session, with the reason. ``exit_code`` is the status a command exits
+    with: ``EXIT_CONFIG`` for settings a restart would not fix (the default), ``EXIT_UNREACHABLE`` when
+    the session could not be opened (no router answers)."""
+
+    def __init__(self, message: str, exit_code: int = EXIT_CONFIG) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code
 
 
 def zenoh_reason(exc: BaseException) -> str:
@@ -156,7 +162,8 @@ def open_session(settings: TransportSettings) -> zenoh.Session:
         return zenoh.open(settings.zenoh_config())
     except zenoh.ZError as exc:
         where = ", ".join(settings.connect or settings.listen) or "(no endpoints)"
-        raise TransportError(f"cannot open a Zenoh {settings.mode} session on {where}: {zenoh_reason(exc)}") from exc
+        reason = f"cannot open a Zenoh {settings.mode} session on {where}: {zenoh_reason(exc)}"
+        raise TransportError(reason, EXIT_UNREACHABLE) from exc
 
 
 def certificate_name_of(role: str, id_: str) -> str:

@@ -14,9 +14,9 @@ from pathlib import Path
 _CAPABILITY = re.compile(r"^[a-z][a-z0-9_]{0,31}$")
 
 
-def _fail(message: str) -> None:
+def _fail(message: str, code: int = 2) -> None:
     print(f"error: {message}", file=sys.stderr)
-    raise SystemExit(2)
+    raise SystemExit(code)
 
 
 def _capabilities(text: str) -> tuple[str, ...]:
@@ -36,6 +36,36 @@ def _pose(text: str | None):
         return Pose.parse(text, "--spawn")
     except ValueError as exc:
         _fail(str(exc))
+
+
+class _Unbound:
+    """Stands in for the skills, checks and facts while a tree file is only built, never ticked: the
+    leaves take their callables off it and nothing calls them."""
+
+    def __getattr__(self, name: str) -> _Unbound:
+        return _Unbound()
+
+    def __call__(self, *args) -> None:
+        return None
+
+
+def _check_tree(tree: Path | None) -> None:
+    """Build ``--tree`` with the robot's own leaves (unbound) before anything is created or sent."""
+    if tree is None:
+        return
+    if not tree.is_file():
+        _fail(f"--tree {tree}: no such file")
+    from .bt.builder import load_tree
+    from .bt.errors import BTError, TreeFileError
+    from .leaves import registry
+
+    unbound = _Unbound()
+    try:
+        load_tree(tree, registry(unbound, unbound, unbound, lambda outcome: 0))
+    except TreeFileError as exc:
+        _fail("--tree: " + "; ".join(str(p) for p in exc.problems))
+    except (BTError, OSError, ValueError) as exc:
+        _fail(f"--tree {tree}: {exc}")
 
 
 def _ros2_settings(platform: str, namespace: str, domain: int, topics, twist_stamped: bool, spawn: bool):
@@ -98,6 +128,7 @@ def run_robot(
     import signal
     import threading
 
+    from protocol.datadir import robot_cid_db
     from protocol.keys import KeyGrammarError, check_name
     from protocol.logs import setup_logging
     from protocol.transport import TransportError, TransportSettings, check_certificate
@@ -108,15 +139,21 @@ def run_robot(
         _fail(str(exc))
     if cid_arch not in ("default", "paper"):
         _fail(f"--cid-arch {cid_arch!r}: use default or paper")
-    if tree is not None and not tree.is_file():
-        _fail(f"--tree {tree}: no such file")
+    try:
+        cid_path = cid_db or str(robot_cid_db(fleet, id_))
+    except KeyGrammarError as exc:
+        _fail(f"--fleet: {exc}")
+    caps, where = _capabilities(capabilities), _pose(spawn)
     ros2 = _ros2_settings(platform, ros_namespace, ros_domain, ros_topic, ros_twist_stamped, ros_spawn)
     try:  # before anything heavy starts: another identity's certificate is refused at once
         settings = TransportSettings.from_env(connect=connect, listen=listen, mode=mode, lease_ms=lease_ms)
         check_certificate(settings, "robot", id_)
+        setup_logging(f"robot {id_}", log_level, log_json)
     except TransportError as exc:
-        _fail(str(exc))
-    setup_logging(f"robot {id_}", log_level, log_json)
+        _fail(str(exc), exc.exit_code)
+    except ValueError as exc:
+        _fail(f"--log-level: {exc}")
+    _check_tree(tree)  # nothing is created or sent before the tree builds: the CID file, a velocity command
 
     from .memory import limit_arenas
 
@@ -130,13 +167,13 @@ def run_robot(
         fleet=fleet,
         id=id_,
         tree=tree,
-        cid_db=cid_db or f"robot-{id_}.cid.db",
+        cid_db=cid_path,
         cid_arch=cid_arch,
-        capabilities=_capabilities(capabilities),
+        capabilities=caps,
         max_v=max_v,
         max_w=max_w,
         radius=radius,
-        spawn=_pose(spawn),
+        spawn=where,
         battery_capacity_wh=battery_wh,
         battery_health=battery_health,
         initial_battery_pct=battery_pct,
@@ -153,8 +190,8 @@ def run_robot(
     )
     try:
         agent = RobotAgent(config, settings)
-    except TransportError as exc:
-        _fail(str(exc))
+    except TransportError as exc:  # the router cannot be reached: the status every command gives
+        _fail(str(exc), exc.exit_code)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())

@@ -38,7 +38,8 @@ def _ranged(kind, lo=None, hi=None, flag=""):
 OPTIONS: list[tuple] = [
     ("--id", "id_", str, None, "Robot id, e.g. r1.", None, None),
     ("--tree", "tree", Path, None, "BehaviorTree.CPP v4 XML (default: the shipped tree).", None, None),
-    ("--cid-db", "cid_db", str, None, "CID SQLite file (default ./robot-<id>.cid.db).", None, None),
+    ("--cid-db", "cid_db", str, None,
+     "CID SQLite file (default: robot-<id>.cid.db in the fleet's data directory, see README).", None, None),
     ("--cid-arch", "cid_arch", str, _D.cid_arch, "CID network: default or paper (4-20-20-2 linear).", None, None),
     ("--capabilities", "capabilities", str, "", "Comma-separated capabilities, e.g. lift,handover.", None, None),
     ("--max-v", "max_v", float, _D.max_v, "Top speed, m/s.", (0.01, 10), None),

@@ -38,6 +38,20 @@ def fleet(request: pytest.FixtureRequest) -> str:
     return f"t{os.getpid()}-{next(_counter)}-{name}"
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _data_dir(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """Every process the suite starts keeps its default databases in a throw-away data directory, never in
+    the checkout or the user's own (``protocol.datadir``); a test that looks there sets its own."""
+    path = tmp_path_factory.mktemp("btfleet-data")
+    before = os.environ.get("BTFLEET_DATA_DIR")
+    os.environ["BTFLEET_DATA_DIR"] = str(path)
+    yield path
+    if before is None:
+        os.environ.pop("BTFLEET_DATA_DIR", None)
+    else:
+        os.environ["BTFLEET_DATA_DIR"] = before
+
+
 @pytest.fixture
 def router_endpoint() -> Iterator[str]:
     """A real Zenoh router (an in-process router-mode session) on its own loopback port."""

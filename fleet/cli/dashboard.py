@@ -57,10 +57,9 @@ def dashboard(
         raise typer.Exit(2)
     from fleet.dashboard.server import DashboardError, serve
     from fleet.dashboard.studio.app import make_app as studio_api
-    from protocol.logs import setup_logging
-    from protocol.transport import EXIT_UNREACHABLE, TransportError
+    from protocol.transport import TransportError
 
-    setup_logging("dashboard", log_level, log_json)
+    options.start_logging("dashboard", log_level, log_json)
     if not 0.5 <= rate <= 60:
         raise typer.BadParameter(f"{rate} is not in 0.5..60", param_hint="--rate")
     try:
@@ -81,4 +80,4 @@ def dashboard(
         raise typer.Exit(2) from None
     except TransportError as exc:
         typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(EXIT_UNREACHABLE) from None
+        raise typer.Exit(exc.exit_code) from None

@@ -1,6 +1,6 @@
 """``btfleet deploy ...``: what a deployment needs besides the fleet file (``fleet.launch.acl``).
 
-``deploy acl FLEET.toml -o zenoh-router.json5`` writes the router configuration whose access control
+``deploy acl FLEET.toml --out zenoh-router.json5`` writes the router configuration whose access control
 holds every member to its own keys; ``deploy members`` prints the certificate names to issue
 (``deploy/certs/make-test-certs.sh DIR $(btfleet deploy members FLEET.toml)``); ``deploy table``
 prints the permissions table of docs/security.md.
@@ -39,7 +39,9 @@ def _members(fleet_files: list[Path]):
 @app.command("acl")
 def acl(
     fleet_files: FleetFiles,
-    output: Annotated[Path, typer.Option("--output", "-o", help="Router configuration to write (JSON5).")],
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Router configuration to write (JSON5; required).")
+    ] = None,
     certs: Certs = "deploy/certs",
     listen: Annotated[
         list[str] | None, typer.Option("--listen", help="Router endpoint (repeatable; default tls/127.0.0.1:7448).")
@@ -54,10 +56,14 @@ def acl(
     clients: Annotated[
         Path | None, typer.Option("--clients", help="Also write DIR/<name>.json5 for each member, operator, observer.")
     ] = None,
+    output: Annotated[Path | None, typer.Option("--output", hidden=True)] = None,  # the old name of --out
 ) -> None:
     """Write the Zenoh router configuration in which each fleet member may speak only as itself."""
     from fleet.launch import acl as gen
 
+    output = out or output
+    if output is None:
+        raise typer.BadParameter("give the router configuration file to write", param_hint="--out")
     found = _members(fleet_files)
     try:
         written = gen.write_all(

@@ -1,9 +1,10 @@
 """Command-line options the fleet's commands share, in one place.
 
 ``--fleet``, ``--connect`` (repeatable), ``--listen``, ``--mode``, ``--log-level`` and ``--log-json``
-(each falls back to its ``BTFLEET_*`` environment variable) for every process and client; the scenario
-options of ``btfleet run`` and ``btfleet chaos``; and ``client_command``, which gives a client command
-``--timeout`` and the fleet options as one ``Client``.
+(each falls back to its ``BTFLEET_*`` environment variable) for every process and client, and
+``start_logging``, which applies the last two; the scenario options of ``btfleet run`` and ``btfleet
+chaos``; and ``client_command``, which gives a client command ``--timeout`` and the fleet options as one
+``Client``.
 """
 
 from __future__ import annotations
@@ -32,6 +33,16 @@ LogLevel = Annotated[
     str, typer.Option("--log-level", envvar="BTFLEET_LOG_LEVEL", help="DEBUG, INFO, WARNING or ERROR.")
 ]
 LogJson = Annotated[bool, typer.Option("--log-json", help="Log one JSON object per line.")]
+
+
+def start_logging(process: str, level: str, json_lines: bool) -> None:
+    """``--log-level`` and ``--log-json`` applied; an unknown level is a usage error naming the option."""
+    from protocol.logs import setup_logging
+
+    try:
+        setup_logging(process, level, json_lines)
+    except ValueError as exc:
+        raise typer.BadParameter(str(exc), param_hint="--log-level") from None
 
 
 def transport_settings(
@@ -76,11 +87,16 @@ class Client:
 
 
 _CLIENT = ("fleet", "connect", "listen", "mode", "timeout")
+#: A client prints its answers on stdout: its log shows only warnings unless asked for more.
+ClientLogLevel = Annotated[
+    str, typer.Option("--log-level", envvar="BTFLEET_LOG_LEVEL", help="DEBUG, INFO, WARNING (default) or ERROR.")
+]
 
 
 def client_command(timeout: float) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
     """A command that takes ``client: Client`` gets ``--timeout`` (default ``timeout`` seconds), ``--fleet``,
-    ``--connect``, ``--listen`` and ``--mode`` as options, after its own, and receives them as one ``Client``."""
+    ``--connect``, ``--listen``, ``--mode``, ``--log-level`` and ``--log-json`` as options, after its own, and
+    receives the first five as one ``Client`` (its logging is set up before it runs)."""
 
     def wrap(fn: Callable[..., Any]) -> Callable[..., Any]:
         own = [p for p in inspect.signature(fn, eval_str=True).parameters.values() if p.name != "client"]
@@ -91,10 +107,13 @@ def client_command(timeout: float) -> Callable[[Callable[..., Any]], Callable[..
             inspect.Parameter("connect", kw, default=None, annotation=Connect),
             inspect.Parameter("listen", kw, default=None, annotation=Listen),
             inspect.Parameter("mode", kw, default=None, annotation=Mode),
+            inspect.Parameter("log_level", kw, default="WARNING", annotation=ClientLogLevel),
+            inspect.Parameter("log_json", kw, default=False, annotation=LogJson),
         ]
 
         @functools.wraps(fn)
         def command(**values: Any) -> Any:
+            start_logging("client", values.pop("log_level"), values.pop("log_json"))
             client = Client(**{name: values.pop(name) for name in _CLIENT})
             return fn(client=client, **values)
 

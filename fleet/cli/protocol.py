@@ -68,11 +68,10 @@ def spy(
     import json
 
     from protocol.codec import to_jsonable
-    from protocol.logs import setup_logging
     from protocol.messages import MESSAGES
-    from protocol.transport import EXIT_UNREACHABLE, Envelope, Node, TransportError
+    from protocol.transport import Envelope, Node, TransportError
 
-    setup_logging("spy", log_level, log_json)
+    options.start_logging("spy", log_level, log_json)
     known = {m.__name__ for m in MESSAGES}
     unknown = sorted(set(type_ or []) - known)
     if unknown:
@@ -88,7 +87,7 @@ def spy(
         node = Node(options.transport_settings(connect, listen, mode), fleet, "client", "spy")
     except TransportError as exc:
         typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(EXIT_UNREACHABLE) from None
+        raise typer.Exit(exc.exit_code) from None
     node.subscribe(node.keys.everything())
     types = set(type_ or [])
     seen = 0

@@ -19,13 +19,12 @@ def router(
     ] = None,
 ) -> None:
     """Run a Zenoh router (listens on tcp/127.0.0.1:7447 unless told otherwise)."""
-    from protocol.logs import setup_logging
     from protocol.router import run_router
-    from protocol.transport import EXIT_CONFIG, TransportError
+    from protocol.transport import TransportError
 
-    setup_logging("router", log_level, log_json)
+    options.start_logging("router", log_level, log_json)
     try:
         run_router(listen or [], connect or [], config_file=config)
     except TransportError as exc:  # an endpoint in use or malformed, a bad config: restarting would not help
         typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(EXIT_CONFIG) from None
+        raise typer.Exit(exc.exit_code) from None

@@ -27,12 +27,15 @@ def station(
     id_: Annotated[str, typer.Option("--id", help="Station id, e.g. s1 (task ids become s1-0001, ...).")],
     pose: Annotated[str, typer.Option("--pose", help="Station pose X,Y[,THETA] in metres/radians.")],
     docks: Annotated[int, typer.Option("--docks", help="Number of charging docks.", min=0, max=1000)] = 2,
-    db: Annotated[Path | None, typer.Option("--db", help="SQLite database (default ./station-<id>.db).")] = None,
+    db: Annotated[
+        Path | None,
+        typer.Option("--db", help="SQLite database (default: station-<id>.db in the fleet's data directory, README)."),
+    ] = None,
     bounds: Annotated[
         str | None, typer.Option("--bounds", help="XMIN,YMIN,XMAX,YMAX tasks must lie in (default: the world's map).")
     ] = None,
     tasks_file: Annotated[
-        Path | None, typer.Option("--tasks", help="TOML file of [[task]] tables submitted at start (once).")
+        Path | None, typer.Option("--tasks", help=r"TOML file of \[\[task]] tables submitted at start (once).")
     ] = None,
     bid_window: Annotated[float, typer.Option("--bid-window", help="Longest bid window (sim s).")] = _A.bid_window_s,
     award_retry: Annotated[
@@ -76,7 +79,8 @@ def station(
     log_json: options.LogJson = False,
 ) -> None:
     """Run a station: task intake, auctions, charging docks and help calls, on a durable database."""
-    from protocol.logs import setup_logging
+    from protocol.datadir import station_db
+    from protocol.keys import KeyGrammarError
     from protocol.transport import TransportError, check_certificate
     from station.identity import IdTaken
     from station.intake import IntakeError, parse_bounds
@@ -84,7 +88,7 @@ def station(
     from station.server import StationConfig, StationServer
     from station.store import StoreError
 
-    setup_logging(f"station {id_}", log_level, log_json)
+    options.start_logging(f"station {id_}", log_level, log_json)
     where = _identity(id_, pose)
     auction = AuctionConfig(
         bid_window_s=bid_window,
@@ -99,19 +103,26 @@ def station(
         robot_capacity=robot_capacity,
         joint=joint,
     )
-    problem = _timing_problem(auction)
+    problem = _timing_problem(auction) or _sync_problem(sync)
     if problem:
         _fail(problem, 2)
-    try:
-        cfg = StationConfig(fleet=fleet, id=id_, pose=where, docks=docks, db=db or Path(f"station-{id_}.db"),
+    try:  # every input first: nothing is created before they are checked and the router is reached
+        cfg = StationConfig(fleet=fleet, id=id_, pose=where, docks=docks, db=db or station_db(fleet, id_),
                             bounds=parse_bounds(bounds) if bounds else None, auction=auction, sync=sync)  # fmt: skip
         preload = load_tasks(tasks_file) if tasks_file else []
         settings = options.transport_settings(connect, listen, mode, lease_ms)
         check_certificate(settings, "station", id_)
+    except TransportError as exc:
+        _fail(str(exc), exc.exit_code)
+    except (IntakeError, ScenarioError, KeyGrammarError) as exc:
+        _fail(str(exc))
+    try:
         server = StationServer(cfg, settings)
         if preload:
             server.preload(preload, tasks_file.name)
-    except (IntakeError, ScenarioError, StoreError, TransportError, IdTaken) as exc:
+    except TransportError as exc:  # the router cannot be reached: the same status as every command's
+        _fail(str(exc), exc.exit_code)
+    except (IntakeError, StoreError, IdTaken) as exc:
         _fail(str(exc))
     server.run()
 
@@ -129,6 +140,11 @@ def _identity(id_: str, pose: str):
         return Pose.parse(pose, "--pose")
     except ValueError as exc:
         _fail(str(exc), 2)
+
+
+def _sync_problem(sync: str) -> str | None:
+    """Why ``--sync`` is not a mode the store opens with (checked before the router, like every option)."""
+    return None if sync.upper() in ("FULL", "NORMAL") else f"unknown sync mode {sync!r}: use FULL or NORMAL"
 
 
 def _timing_problem(auction: AuctionConfig) -> str | None:

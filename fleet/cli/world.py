@@ -58,14 +58,13 @@ def world(
     import importlib.util
 
     from protocol.keys import WORLD_ID
-    from protocol.logs import setup_logging
-    from protocol.transport import EXIT_UNREACHABLE, TransportError, check_certificate
+    from protocol.transport import TransportError, check_certificate
     from world_server.maps import MapError, load_map
     from world_server.params import ParamError
     from world_server.server import ServerOptions, serve
     from world_server.world import World
 
-    setup_logging("world", log_level, log_json)
+    options.start_logging("world", log_level, log_json)
     _check(lockstep, speed, dt, lockstep_timeout, obstacles, ros_domain)
     if ros2 and importlib.util.find_spec("rosbags") is None:
         typer.echo("error: --ros2 needs the rosbags package: pip install 'btfleet[ros2]'", err=True)
@@ -74,7 +73,10 @@ def world(
         settings = options.transport_settings(connect, listen, mode)
         check_certificate(settings, "world", WORLD_ID)
         wmap = load_map(map_)
-    except (MapError, ParamError, TransportError) as exc:
+    except TransportError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(exc.exit_code) from None
+    except (MapError, ParamError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
     params = wmap.params
@@ -87,9 +89,9 @@ def world(
                          ros2=ros2, ros_domain=ros_domain)  # fmt: skip
     try:
         serve(world_, settings, fleet, opts)
-    except TransportError as exc:  # the router cannot be reached: one line, as every command says it
+    except TransportError as exc:  # the router cannot be reached: one line and the status every command gives
         typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(EXIT_UNREACHABLE) from None
+        raise typer.Exit(exc.exit_code) from None
 
 
 def _check(lockstep: bool, speed, dt, lockstep_timeout, obstacles, ros_domain: int) -> None:

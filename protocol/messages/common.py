@@ -6,7 +6,9 @@ at decode time, so a receiver never sees them in fields that must be finite.
 
 from __future__ import annotations
 
-from typing import Annotated
+import math
+import re
+from typing import Annotated, Any
 
 import msgspec
 
@@ -24,8 +26,10 @@ TaskId = Annotated[str, msgspec.Meta(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}(
 Capability = Annotated[str, msgspec.Meta(pattern=r"^[a-z][a-z0-9_]{0,31}$")]
 #: A finite real number (NaN and infinities are rejected).
 Finite = Annotated[float, msgspec.Meta(ge=-1e12, le=1e12)]
+#: The limit of every coordinate, in metres either side of the map origin.
+COORDINATE_LIMIT_M = 1e6
 #: A distance or coordinate in metres.
-Metres = Annotated[float, msgspec.Meta(ge=-1e6, le=1e6)]
+Metres = Annotated[float, msgspec.Meta(ge=-COORDINATE_LIMIT_M, le=COORDINATE_LIMIT_M)]
 #: A non-negative distance in metres.
 Distance = Annotated[float, msgspec.Meta(ge=0, le=1e9)]
 #: Simulated time in seconds since the world started.
@@ -42,6 +46,11 @@ class Message(msgspec.Struct, kw_only=True, forbid_unknown_fields=False):
     version: Annotated[int, msgspec.Meta(ge=1, le=1000)] = SCHEMA_MAJOR
 
 
+def not_finite(value: float) -> str:
+    """How a non-finite number reads in an error: ``NaN``, ``inf`` or ``-inf``."""
+    return "NaN" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+
+
 def _parse(cls: type, text: str, names: tuple[str, ...], required: int, what: str, form: str):
     """``text`` as comma-separated numbers for ``names`` (the first ``required`` of them needed), checked
     against ``cls``'s field limits; a ValueError naming ``what`` otherwise."""
@@ -51,10 +60,38 @@ def _parse(cls: type, text: str, names: tuple[str, ...], required: int, what: st
         values = []
     if not required <= len(values) <= len(names):
         raise ValueError(f"{what} {text!r} is not {form}")
+    bad = next((v for v in values if not math.isfinite(v)), None)
+    if bad is not None:
+        raise ValueError(f"{what} {text}: {not_finite(bad)} is not a coordinate")
     try:
         return msgspec.convert(dict(zip(names, values, strict=False)), cls)
     except msgspec.ValidationError:
-        raise ValueError(f"{what} {text}: coordinates must be finite, within ±1e6 m") from None
+        heading = ", the heading within ±1000 rad" if "theta" in names else ""
+        raise ValueError(f"{what} {text}: coordinates must lie within ±{COORDINATE_LIMIT_M:,.0f} m{heading}") from None
+
+
+_AT = re.compile(r" - at `\$((?:\.\w+|\[\d+\])*)`$")
+_STEP = re.compile(r"\.(\w+)|\[(\d+)\]")
+
+
+def validation_reason(exc: msgspec.ValidationError, data: Any) -> str:
+    """msgspec's reason for refusing ``data``, except that a NaN or infinite number reads ``NaN is not a
+    coordinate - at `$.start.x``` (or ``... is not a number`` outside a coordinate) instead of msgspec's
+    ``Expected `float` >= -1000000.0``. ``data`` is what was decoded or converted: builtins or a Struct."""
+    text = str(exc)
+    at = _AT.search(text)
+    if at is None or not text.startswith("Expected `float`"):
+        return text
+    value = data
+    try:
+        for name, index in _STEP.findall(at.group(1)):
+            value = value[int(index)] if index else (value[name] if isinstance(value, dict) else getattr(value, name))
+    except (LookupError, AttributeError, TypeError):
+        return text
+    if not isinstance(value, float) or math.isfinite(value):
+        return text
+    noun = "coordinate" if f"{COORDINATE_LIMIT_M:.1f}" in text.split(" - at ")[0] else "number"
+    return f"{not_finite(value)} is not a {noun}{text[at.start() :]}"
 
 
 class Point(msgspec.Struct, kw_only=True):

@@ -46,7 +46,7 @@ def build(
     """
     problems = check(doc, registry)
     main = tree_id or doc.main_tree
-    if main not in doc.trees:
+    if main not in doc.trees and (tree_id is not None or not problems):  # else ``check`` already said why
         from .errors import Problem
 
         problems.append(Problem(doc.file, 1, f"no BehaviorTree {main!r} to build"))

@@ -119,8 +119,8 @@ STATION = ["station", "--id", "s1", "--bounds", "0,0,10,10", "--connect", "tcp/1
 @pytest.mark.parametrize(
     ("args", "text"),
     [
-        (["--pose", "nan,1"], "coordinates must be finite"),
-        (["--pose", "1e9,1"], "coordinates must be finite"),
+        (["--pose", "nan,1"], "--pose nan,1: NaN is not a coordinate"),
+        (["--pose", "1e9,1"], "coordinates must lie within"),
         (["--pose", "a,b"], "is not X,Y[,THETA]"),
         (["--pose", "1,1", "--docks", "-1"], "--docks"),
         (["--pose", "1,1", "--bid-window", "-1"], "--bid-window -1: must be"),
@@ -144,7 +144,9 @@ def test_station_refuses_absurd_options(args, text):
     ("content", "text"),
     [
         (b"[[task]]\nstart = [1, 1]\ngoal = [3", "cannot read task file"),
-        (b"[[task]]\nstart = [1, 1]\ngoal = [nan, 5]\n", "task 0: Expected `float` >= -1000000.0"),
+        (b"[[task]]\nstart = [1, 1]\ngoal = [nan, 5]\n", "task 0 goal: NaN is not a coordinate"),
+        (b"[[task]]\nstart = [1, 1]\ngoal = [2, 2]\nrelease_time = inf\n", "task 0: inf is not a number"),
+        (b"[[task]]\nstart = [1, 1]\ngoal = [2, 2]\nrequirements = ['lift']\nrequires = ['lift']\n", "not both"),
         (b"[[task]]\nstart = [1, 1]\ngoal = [2, 2]\npriority = -1\n", "task 0"),
         (bytes(range(128, 256)), "is not UTF-8 text"),
         (b"task = 3\n", "must be an array of tables"),

@@ -47,15 +47,19 @@ def test_world_refuses_a_second_instance_of_a_registered_id(start_world, robots)
 
 
 @pytest.mark.e2e
-def test_a_second_btfleet_robot_with_the_same_id_exits_non_zero_in_one_line(start_world, spawn, router_endpoint, fleet):
+def test_a_second_btfleet_robot_with_the_same_id_exits_non_zero_in_one_line(
+    start_world, spawn, router_endpoint, fleet, tmp_path
+):
     start_world(lockstep=False)
     robot = [*btfleet_cmd("robot", "--id", "r1", "--fleet", fleet, "--connect", router_endpoint)]
-    first = spawn(robot)
+    first = spawn(robot, env={"BTFLEET_DATA_DIR": str(tmp_path)})
     read_line_with(first, "robot r1 ready", timeout=60)
+    assert (tmp_path / fleet / "robot-r1.cid.db").is_file(), "without --cid-db: the fleet's data directory"
     second = spawn(robot)
     assert second.wait(timeout=60) != 0
     second.stderr.seek(0)
     log = second.stderr.read()
     errors = [line for line in log.splitlines() if line.startswith("error")]
     assert len(errors) == 1 and "robot id 'r1' is taken" in errors[0] and "Traceback" not in log, log[-2000:]
+    assert errors[0].endswith("after its token is gone)"), f"nothing after the world's reason: {errors[0]!r}"
     assert first.poll() is None, "the first robot keeps running"
