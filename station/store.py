@@ -9,6 +9,7 @@ they stay unique and deterministic across restarts (``s1-0007``).
 
 from __future__ import annotations
 
+import dataclasses
 import sqlite3
 import threading
 from collections.abc import Callable, Iterator
@@ -40,10 +41,11 @@ CREATE TABLE IF NOT EXISTS docks (dock INTEGER PRIMARY KEY, robot TEXT);
 CREATE TABLE IF NOT EXISTS dock_queue (pos INTEGER PRIMARY KEY, robot TEXT NOT NULL UNIQUE);
 """
 
-_TASK_COLUMNS = (
-    "id, seq, task, state, robot, round, progress, done_subtasks, not_before, no_bid_rounds, awarding, "
-    "created, updated, reason, client_ref"
-)
+#: A task's columns: its id, then its ``TaskEntry`` fields by name (the task as a msgspec blob, the state by value),
+#: so a new field needs its column in ``SCHEMA``.
+_FIELDS = tuple(f.name for f in dataclasses.fields(TaskEntry))
+_TASK_COLUMNS = ", ".join(("id", *_FIELDS))
+_EVENTS = "SELECT task_id, t, state, robot, round, progress, reason, id FROM events"
 
 
 class StoreError(RuntimeError):
@@ -135,26 +137,11 @@ class Store:
         self._write(entry)
 
     def _write(self, e: TaskEntry) -> None:
-        self.db.execute(
-            f"INSERT OR REPLACE INTO tasks({_TASK_COLUMNS}) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
-            (
-                e.id,
-                e.seq,
-                encode(e.task),
-                e.state.value,
-                e.robot,
-                e.round,
-                e.progress,
-                e.done_subtasks,
-                e.not_before,
-                e.no_bid_rounds,
-                int(e.awarding),
-                e.created,
-                e.updated,
-                e.reason,
-                e.client_ref,
-            ),
-        )
+        values = {f: getattr(e, f) for f in _FIELDS} | {
+            "task": encode(e.task), "state": e.state.value, "awarding": int(e.awarding)
+        }  # fmt: skip
+        marks = ",".join("?" * (1 + len(_FIELDS)))
+        self.db.execute(f"INSERT OR REPLACE INTO tasks({_TASK_COLUMNS}) VALUES ({marks})", (e.id, *values.values()))
 
     def tasks(self) -> list[TaskEntry]:
         """Every task, in submission order."""
@@ -168,13 +155,7 @@ class Store:
         )
 
     def events(self, task_id: str | None = None) -> list[Event]:
-        sql = "SELECT task_id, t, state, robot, round, progress, reason, id FROM events"
-        rows = (
-            self.db.execute(sql + " WHERE task_id = ? ORDER BY id", (task_id,))
-            if task_id
-            else self.db.execute(sql + " ORDER BY id")
-        )
-        return [Event(*r) for r in rows]
+        return _events(self.db, task_id)
 
     # Help calls ----------------------------------------------------------------------
     def save_help(self, h: HelpEntry) -> HelpEntry:
@@ -223,49 +204,23 @@ def read_events(path: str | Path, task_id: str | None = None) -> list[Event]:
         raise StoreError(f"no station database at {path}")
     try:
         db = sqlite3.connect(f"file:{Path(path).resolve()}?mode=ro", uri=True)
-        sql = "SELECT task_id, t, state, robot, round, progress, reason, id FROM events"
-        args: tuple = ()
-        if task_id:
-            sql, args = sql + " WHERE task_id = ?", (task_id,)
-        rows = db.execute(sql + " ORDER BY id", args).fetchall()
-        db.close()
+        try:
+            return _events(db, task_id)
+        finally:
+            db.close()
     except sqlite3.DatabaseError as exc:
         raise StoreError(f"cannot read station database {path}: {exc}") from None
-    return [Event(*r) for r in rows]
+
+
+def _events(db: sqlite3.Connection, task_id: str | None) -> list[Event]:
+    """The audit trail in the order it was written, of one task or of all."""
+    if task_id:
+        return [Event(*r) for r in db.execute(_EVENTS + " WHERE task_id = ? ORDER BY id", (task_id,))]
+    return [Event(*r) for r in db.execute(_EVENTS + " ORDER BY id")]
 
 
 def _entry(row: tuple) -> TaskEntry:
-    (
-        id_,
-        seq,
-        blob,
-        state,
-        robot,
-        round_,
-        progress,
-        done,
-        not_before,
-        no_bid,
-        awarding,
-        created,
-        updated,
-        reason,
-        ref,
-    ) = row
-    task = decode(blob, Task, f"station database task {id_}")
-    return TaskEntry(
-        task=task,
-        seq=seq,
-        state=TaskState(state),
-        robot=robot,
-        round=round_,
-        progress=progress,
-        done_subtasks=done,
-        not_before=not_before,
-        no_bid_rounds=no_bid,
-        awarding=bool(awarding),
-        created=created,
-        updated=updated,
-        reason=reason,
-        client_ref=ref,
-    )
+    values = dict(zip(_FIELDS, row[1:], strict=True))
+    values["task"] = decode(values["task"], Task, f"station database task {row[0]}")
+    values["state"], values["awarding"] = TaskState(values["state"]), bool(values["awarding"])
+    return TaskEntry(**values)
