@@ -75,6 +75,8 @@ class Bidder:
         self.decided: dict[str, tuple[bool, str]] = {}
         #: auction id -> when its award first came (an award held back waits at most HOLD_S)
         self._award_seen: dict[str, float] = {}
+        #: The tick NegotiateTask last ran in: its awards held back then wait for a later tick, not ``flush``.
+        self._negotiated_in = -1
         self.bids_sent = 0
 
     # Inbox -----------------------------------------------------------------------------------------
@@ -94,6 +96,7 @@ class Bidder:
         An award is held back (not answered) for up to ``HOLD_S`` while a round we bid better for is still
         open: stations close a step or two apart, and the robot should take its best task, not the first.
         """
+        self._negotiated_in = self.ctx.tick_no
         anns = self._take_announcements()
         # Announcements without their task's legs (a robot's transfer): ready the fields the planner will want.
         self.cid.prefetch([(a.task.start.x, a.task.start.y) for a, _role in anns
@@ -142,7 +145,9 @@ class Bidder:
             elif not helping:
                 self._answer(ann, why)
         held = self._held()
-        for award in self._take_awards():
+        # After this tick's NegotiateTask the awards left are the ones it held back: declining them here
+        # ("not negotiating now") would undo the hold and send the station to its next bidder.
+        for award in self._take_awards() if self._negotiated_in != self.ctx.tick_no else ():
             self._decide(award, None if queue and self._chained_on_current(award, held) else why, held)
         return Outcome(SUCCESS, tuple(held.won))
 
