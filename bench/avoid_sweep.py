@@ -15,7 +15,6 @@ Last line: JSON.
 from __future__ import annotations
 
 import json
-import math
 import os
 import subprocess
 import sys
@@ -28,7 +27,7 @@ sys.path.insert(0, str(ROOT))
 
 from protocol.transport import TransportSettings, open_session  # noqa: E402
 from tests.conftest import free_port, stop_all  # noqa: E402
-from tests.robot_agent.helpers import ScriptedStation  # noqa: E402
+from tests.robot_agent.helpers import ScriptedStation, closest_obstacle_gap  # noqa: E402
 from tests.world_server.client import WorldClient  # noqa: E402
 
 HALL = ROOT / "tests" / "robot_agent" / "maps" / "hall.toml"
@@ -66,21 +65,8 @@ def run_one(seed: int, count: int, tmp: Path) -> dict:
                              str(tmp / f"r1-{seed}-{count}.db"), "--spawn", "4,4,0"],
                             tmp / f"robot-{seed}-{count}.log", "robot r1 ready"))  # fmt: skip
         task = s.task((4.0, 4.0), (20.0, 4.0))
-        s.wait_bid(s.announce(task), "r1")
-        s.award(task, "r1")
-        closest = math.inf
-        finished = True
-        while s.completed(task.header.id) is None:
-            s.poll(0.02)
-            observer.poll()
-            me = observer.others.get("r1")
-            for snap in observer.snapshots[-1:]:
-                for ob in snap.obstacles:
-                    if me is not None:
-                        closest = min(closest, math.dist((me.pose.x, me.pose.y), (ob.x, ob.y)) - ob.radius - 0.25)
-            if s.now >= 200:
-                finished = False
-                break
+        s.assign(task, "r1")
+        closest, finished = closest_obstacle_gap(s, observer, task.header.id, "r1", limit_s=200)
         observer.poll(0.2)
         state = observer.others["r1"]
         return {"seed": seed, "obstacles": count, "obstacle_collisions": state.collisions.obstacle,

@@ -10,6 +10,7 @@ confirms with a TaskStatus as a station does.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -20,8 +21,6 @@ from protocol.messages import (
     Award,
     AwardAck,
     Bid,
-    BtBlackboard,
-    BtStatus,
     Clock,
     GoTo,
     HelpCall,
@@ -40,7 +39,9 @@ from protocol.messages import (
     TaskState,
     TaskStatus,
 )
-from protocol.transport import Envelope, Node, TransportSettings
+from protocol.messages.bt import BtBlackboard, BtStatus  # the tree's monitoring messages
+from protocol.transport import Node, TransportSettings
+from tests.listen import envelopes, poll_until
 
 
 @dataclass
@@ -55,6 +56,20 @@ class Heard:
     bt: list[BtStatus] = field(default_factory=list)
     paths: list[PlannedPath] = field(default_factory=list)
     blackboards: list[BtBlackboard] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self._lists = {Bid: self.bids, AwardAck: self.acks, TaskProgress: self.progress, HelpCall: self.helps,
+                       RobotInfo: self.infos, BtStatus: self.bt, PlannedPath: self.paths,
+                       BtBlackboard: self.blackboards}  # fmt: skip
+        #: Kept with the speaker of their key (a station or a robot that runs a transfer round).
+        self._with_speaker = {TaskStatus: self.statuses, AuctionAnnouncement: self.announces}
+
+    def add(self, msg, speaker: str) -> None:
+        """Keep ``msg`` in its list (with its ``speaker`` where that tells station from robot)."""
+        if type(msg) in self._lists:
+            self._lists[type(msg)].append(msg)
+        elif type(msg) in self._with_speaker:
+            self._with_speaker[type(msg)].append((speaker, msg))
 
 
 class ScriptedStation:
@@ -109,52 +124,22 @@ class ScriptedStation:
         return self.clock.t if self.clock else 0.0
 
     def poll(self, timeout: float = 0.0) -> None:
-        if timeout:
-            self.node.inbox.wait(timeout)
-        for item in self.node.inbox.drain():
-            if not isinstance(item, Envelope):
-                continue
-            m, h = item.msg, self.heard
+        for item in envelopes(self.node, timeout):
+            m = item.msg
             if isinstance(m, Clock):
                 if self.clock is None or m.step > self.clock.step:
                     self.clock = m
                     self._info(m.t)
-            elif isinstance(m, Bid):
-                h.bids.append(m)
-            elif isinstance(m, AwardAck):
-                h.acks.append(m)
-            elif isinstance(m, TaskProgress):
-                h.progress.append(m)
-                if m.state == TaskState.COMPLETED:  # confirm, as the owner station does
-                    self._status(m.task_id, TaskState.COMPLETED, m.robot, m.round)
-            elif isinstance(m, TaskStatus):
-                h.statuses.append((item.parts.speaker, m))
-            elif isinstance(m, HelpCall):
-                h.helps.append(m)
-            elif isinstance(m, RobotInfo):
-                h.infos.append(m)
-            elif isinstance(m, AuctionAnnouncement):
-                h.announces.append((item.parts.speaker, m))
-            elif isinstance(m, BtStatus):
-                h.bt.append(m)
-            elif isinstance(m, PlannedPath):
-                h.paths.append(m)
-            elif isinstance(m, BtBlackboard):
-                h.blackboards.append(m)
+                continue
+            self.heard.add(m, item.parts.speaker)
+            if isinstance(m, TaskProgress) and m.state == TaskState.COMPLETED:  # confirm, as the owner station does
+                self._status(m.task_id, TaskState.COMPLETED, m.robot, m.round)
         if self.pace and self.clock is not None and self.clock.step > self.done_step:
             self.done_step = self.clock.step
             self.node.publish(keys.STEP_DONE, StepDone(participant=self.id, role="station", step=self.done_step))
 
     def wait(self, predicate, timeout: float = 30.0, what: str = "condition"):
-        deadline = time.monotonic() + timeout
-        while True:
-            self.poll()
-            value = predicate()
-            if value:
-                return value
-            if time.monotonic() > deadline:
-                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
-            self.poll(0.02)
+        return poll_until(self.poll, predicate, timeout, what, 0.02)
 
     # Tasks --------------------------------------------------------------------------------------------
     def task(
@@ -208,6 +193,13 @@ class ScriptedStation:
                     return ack
         raise AssertionError(f"{robot} never acknowledged {auction_id}")
 
+    def assign(self, task: Task, robot: str, timeout: float = 20.0) -> Bid:
+        """Announce ``task``, wait for ``robot``'s bid and award it the task, which it must accept; its bid."""
+        bid = self.wait_bid(self.announce(task), robot, timeout)
+        ack = self.award(task, robot)
+        assert ack.accept, ack
+        return bid
+
     def completed(self, task_id: str) -> TaskProgress | None:
         return next((p for p in self.heard.progress if p.task_id == task_id and p.state == TaskState.COMPLETED), None)
 
@@ -221,3 +213,22 @@ class ScriptedStation:
                 task_id=task_id, state=state, station=self.id, robot=robot, round=round_, progress=1.0, t=self.now
             ),
         )
+
+
+def closest_obstacle_gap(s: ScriptedStation, observer, task_id: str, robot: str = "r1", limit_s: float = 200.0):
+    """Poll until ``task_id`` completes or ``limit_s`` simulated seconds pass: (the closest surface gap between
+    ``robot`` (radius 0.25 m) and a dynamic obstacle in the world's snapshots, whether the task completed).
+
+    ``observer`` is a world listener (``tests.world_server.client.WorldClient``)."""
+    closest = math.inf
+    while s.completed(task_id) is None:
+        s.poll(0.02)
+        observer.poll()
+        me = observer.others.get(robot)
+        for snap in observer.snapshots[-1:]:
+            for ob in snap.obstacles:
+                if me is not None:
+                    closest = min(closest, math.dist((me.pose.x, me.pose.y), (ob.x, ob.y)) - ob.radius - 0.25)
+        if s.now >= limit_s:
+            return closest, False
+    return closest, True

@@ -9,16 +9,15 @@ import pytest
 
 from protocol.messages import BidKind
 from tests.robot_agent.conftest import WAREHOUSE
+from tests.robot_agent.helpers import closest_obstacle_gap
 
 pytestmark = pytest.mark.e2e
 
 
 def _run_task(s, observer, robot: str, start, goal, timeout: float = 60.0):
     task = s.task(start, goal)
-    auction = s.announce(task)
-    bid = s.wait_bid(auction, robot)
+    bid = s.assign(task, robot)
     assert bid.kind == BidKind.BID and math.isfinite(bid.value) and len(bid.evaluations) == 3, bid
-    assert s.award(task, robot).accept
     done = s.wait_completed(task.header.id, timeout)
     state = observer.wait(lambda: observer.others.get(robot), 5, f"{robot}'s state")
     return done, state
@@ -68,19 +67,9 @@ def test_avoids_dynamic_obstacles_crossing_its_way(start_world, start_robot, sta
     s = station()
     start_robot("r1", "--spawn", "4,4,0")
     task = s.task((4.0, 4.0), (20.0, 4.0))
-    auction = s.announce(task)
-    s.wait_bid(auction, "r1")
-    assert s.award(task, "r1").accept
-    closest = math.inf
-    while s.completed(task.header.id) is None:
-        s.poll(0.02)
-        observer.poll()
-        me = observer.others.get("r1")
-        for snap in observer.snapshots[-1:]:
-            for ob in snap.obstacles:
-                if me is not None:
-                    closest = min(closest, math.dist((me.pose.x, me.pose.y), (ob.x, ob.y)) - ob.radius - 0.25)
-        assert s.now < 200, "the robot did not finish within 200 simulated seconds"
+    s.assign(task, "r1")
+    closest, finished = closest_obstacle_gap(s, observer, task.header.id, "r1", limit_s=200)
+    assert finished, "the robot did not finish within 200 simulated seconds"
     observer.poll(0.2)
     state = observer.others["r1"]
     assert closest < 1.5, f"no obstacle came near the robot (closest gap {closest:.2f} m): nothing was avoided"

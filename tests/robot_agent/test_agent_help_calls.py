@@ -29,9 +29,7 @@ def test_a_boxed_in_robot_calls_for_help(start_world, start_robot, station, tmp_
     s = station()
     start_robot("r1", "--spawn", "5,4,0")
     task = s.task((5.0, 4.0), (20.0, 4.0))
-    auction = s.announce(task)
-    s.wait_bid(auction, "r1")
-    assert s.award(task, "r1").accept
+    s.assign(task, "r1")
     call = s.wait(lambda: next(iter(s.heard.helps), None), 90, "a help call")
     assert call.reason == HelpReason.STUCK and call.task_id == task.header.id, call
     assert math.dist((call.pose.x, call.pose.y), (5.0, 4.0)) < 0.5
@@ -49,9 +47,7 @@ def test_a_transfer_nobody_can_take_is_a_help_call_and_retried(start_world, star
     start_robot("r2", "--spawn", "21.5,4.6,3.14")
     body = [GoTo(x=4.0, y=4.0), Pick(duration_s=1.0), GoTo(x=20.0, y=4.0), Drop(duration_s=1.0)]
     task = s.task((4.0, 4.0), (20.0, 4.0), body=body)
-    auction = s.announce(task)
-    s.wait_bid(auction, "r1")
-    assert s.award(task, "r1").accept
+    s.assign(task, "r1")
     tid = task.header.id
     call = s.wait(lambda: next((h for h in s.heard.helps if h.reason == HelpReason.TRANSFER_FAILED), None), 120,
                   "a transfer_failed help call")  # fmt: skip
@@ -74,8 +70,7 @@ def test_a_robot_does_not_bid_again_for_a_task_it_gave_up_until_it_recharged(sta
     start_robot("r1", "--spawn", "4,4,0", "--battery-wh", "1.0", "--battery-pct", "8")
     body = [GoTo(x=4.0, y=4.0), Pick(duration_s=1.0), GoTo(x=20.0, y=4.0), Drop(duration_s=1.0)]
     task = s.task((4.0, 4.0), (20.0, 4.0), body=body)
-    s.wait_bid(s.announce(task), "r1")
-    assert s.award(task, "r1").accept
+    s.assign(task, "r1")
     tid = task.header.id
     s.wait(lambda: any(a.task.id == tid and a.round == 2 for _, a in s.heard.announces), 90, "r1's transfer round")
     s._status(tid, TaskState.QUEUED, None, 2)  # the owner takes it back, as on a failed transfer's help call

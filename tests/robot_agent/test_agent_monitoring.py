@@ -22,9 +22,7 @@ def test_robot_publishes_its_path_on_change_and_its_blackboard(start_world, star
     s = station()
     start_robot("r1", "--spawn", "4,4,0")
     task = s.task((4.0, 4.0), (20.0, 4.0))
-    auction = s.announce(task)
-    assert s.wait_bid(auction, "r1").kind == BidKind.BID
-    assert s.award(task, "r1").accept
+    assert s.assign(task, "r1").kind == BidKind.BID
     s.wait_completed(task.header.id, 60)
     s.wait(lambda: s.heard.paths and not s.heard.paths[-1].points, 10, "the path cleared after arriving")
     steps = s.clock.step

@@ -16,9 +16,7 @@ def _docked(observer):
 def _task(s, observer, start, goal):
     s.wait(lambda: _docked(observer), 60, "r1 docked")  # the station's polling paces the world
     task = s.task(start, goal)
-    auction = s.announce(task)
-    s.wait_bid(auction, "r1")
-    assert s.award(task, "r1").accept
+    s.assign(task, "r1")
     return s.wait_completed(task.header.id, 60)
 
 

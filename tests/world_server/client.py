@@ -24,7 +24,8 @@ from protocol.messages import (
     WorldMetrics,
     WorldSnapshot,
 )
-from protocol.transport import Envelope, Node, TransportSettings
+from protocol.transport import Node, TransportSettings
+from tests.listen import envelopes, poll_until
 
 
 class WorldClient:
@@ -49,11 +50,7 @@ class WorldClient:
 
     # Receiving ---------------------------------------------------------------------------------------------------
     def poll(self, timeout: float = 0.0) -> None:
-        if timeout:
-            self.node.inbox.wait(timeout)
-        for item in self.node.inbox.drain():
-            if not isinstance(item, Envelope):
-                continue
+        for item in envelopes(self.node, timeout):
             msg = item.msg
             if isinstance(msg, Clock):
                 # a restarted world (higher epoch) starts its clock again
@@ -73,16 +70,7 @@ class WorldClient:
                 self.metrics = msg
 
     def wait(self, predicate, timeout: float = 10.0, what: str = "condition"):
-        deadline = time.monotonic() + timeout
-        self.poll()
-        while True:
-            value = predicate()
-            if value:
-                return value
-            if time.monotonic() > deadline:
-                break
-            self.poll(0.01)
-        raise AssertionError(f"{self.id}: timed out after {timeout} s waiting for {what}")
+        return poll_until(self.poll, predicate, timeout, what, 0.01, who=self.id)
 
     # Asking ------------------------------------------------------------------------------------------------------
     def ask(self, topic: keys.Topic, request, timeout: float = 10.0):
