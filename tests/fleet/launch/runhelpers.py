@@ -42,37 +42,33 @@ def start_btfleet(*args: str, cwd: Path, log: Path) -> subprocess.Popen:
     )
 
 
-def processes_mentioning(text: str) -> list[int]:
-    """Living processes whose command line contains ``text`` (the run's results directory)."""
+def _living(matches) -> list[int]:
+    """Living (not zombie) processes whose /proc entry ``matches``; one that vanishes meanwhile is passed over."""
     found = []
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
             continue
         try:
-            cmd = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            hit = matches(entry)
         except OSError:
             continue
         info = proctab.info(int(entry.name))
-        if text in cmd and info is not None and info.state != "Z":
+        if hit and info is not None and info.state != "Z":
             found.append(int(entry.name))
     return found
+
+
+def processes_mentioning(text: str) -> list[int]:
+    """Living processes whose command line contains ``text`` (the run's results directory)."""
+    return _living(lambda entry: text in (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace"))
 
 
 def children_of_run(runner_pid: int) -> list[int]:
     """Living processes started for the run of ``runner_pid``: their environment names its fleet ``run<pid>``."""
     marker = f"BTFLEET_FLEET=run{runner_pid}".encode()
-    found = []
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit() or int(entry.name) == runner_pid:
-            continue
-        try:
-            env = (entry / "environ").read_bytes().split(b"\0")
-        except OSError:
-            continue
-        info = proctab.info(int(entry.name))
-        if marker in env and info is not None and info.state != "Z":
-            found.append(int(entry.name))
-    return found
+    return _living(
+        lambda entry: int(entry.name) != runner_pid and marker in (entry / "environ").read_bytes().split(b"\0")
+    )
 
 
 def events(results: Path) -> list[dict]:

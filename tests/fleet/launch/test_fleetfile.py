@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -65,56 +66,10 @@ def test_environment_interpolation_with_defaults(tmp_path):
     assert plan.name == "other" and plan.processes[0].argv[-2] == "9000"
 
 
+#: name -> (the text of a bad fleet file, what its error must say)
 BAD = {
-    "unknown key": ('name = "f"\n[process.a]\ncomand = "python"\n', "process.a.comand: is not a known field"),
-    "missing command": ('name = "f"\n[process.a]\nrestart = "no"\n', "process.a.command: is required"),
-    "bad restart policy": (
-        'name = "f"\n[process.a]\ncommand = "python"\nrestart = "sometimes"\n',
-        "process.a.restart: Invalid enum value 'sometimes' (use one of no, on-failure, always)",
-    ),
-    "duplicate instance": (
-        'name = "f"\n[process.r]\ncommand = "python"\ninstances = ["r1", "r1"]\n',
-        "process.r: duplicate process name 'r@r1'",
-    ),
-    "duplicate table": (
-        'name = "f"\n[process.a]\ncommand = "python"\n[process.a]\ncommand = "python"\n',
-        "not valid TOML",
-    ),
-    "empty command": ('name = "f"\n[process.a]\ncommand = ""\n', "process.a.command: is empty"),
-    "command of wrong type": ('name = "f"\n[process.a]\ncommand = 3\n', "process.a.command: Expected `str | array`"),
-    "program not found": (
-        'name = "f"\n[process.a]\ncommand = "no-such-program-x"\n',
-        "'no-such-program-x' is not on PATH",
-    ),
-    "unknown after": (
-        'name = "f"\n[process.a]\ncommand = "python"\nafter = ["rooter"]\n',
-        "process.a.after[0]: no process named 'rooter'",
-    ),
-    "cycle": (
-        'name = "f"\n[process.a]\ncommand = "python"\nafter = ["b"]\n[process.b]\ncommand = "python"\nafter = ["a"]\n',
-        "dependency cycle among a, b",
-    ),
-    "negative back-off": (
-        'name = "f"\n[process.a]\ncommand = "python"\nbackoff_s = -1\n',
-        "process.a.backoff_s: Expected `float` > 0.0",
-    ),
-    "ready with both": (
-        'name = "f"\n[process.a]\ncommand = "python"\nready = { line = "x", tcp = "127.0.0.1:1" }\n',
-        "process.a.ready: give exactly one of line or tcp",
-    ),
-    "ready tcp not host:port": (
-        'name = "f"\n[process.a]\ncommand = "python"\nready = { tcp = "7447" }\n',
-        "process.a.ready.tcp: '7447' is not HOST:PORT",
-    ),
-    "env not a string": (
-        'name = "f"\n[env]\nPORT = 7447\n[process.a]\ncommand = "python"\n',
-        "env.PORT: Expected `str`",
-    ),
-    "missing name": ('[process.a]\ncommand = "python"\n', "name: is required"),
-    "bad fleet name": ('name = "a b"\n[process.a]\ncommand = "python"\n', "name: 'a b' is not a valid fleet name"),
-    "no process": ('name = "f"\nprocess = {}\n', "process: the file defines no process"),
-    "unset variable": ('name = "${NOPE_X}"\n[process.a]\ncommand = "python"\n', "name: environment variable NOPE_X"),
-    "bad endpoint": ('name = "f"\nconnect = ["127.0.0.1:7447"]\n[process.a]\ncommand = "python"\n', "connect[0]"),
+    case["name"]: (case["file"], case["error"])
+    for case in tomllib.loads((Path(__file__).parent / "bad_fleet_files.toml").read_text())["case"]
 }
 
 

@@ -13,27 +13,18 @@ import pytest
 from fleet.launch import proctab
 from tests.conftest import btfleet_cmd, wait_for
 from tests.fleet.launch.conftest import TEST_ENV, alive, btfleet, by_name, ps_json, wait_gone, write_fleet
+from tests.fleet.launch.fleetfiles import FORKER, fleet_toml, helper, ready
 
 pytestmark = pytest.mark.e2e
 
-FLEET = """
-name = "{fleet}"
-stop_grace_s = 1
 
-[process.forker]
-command = "python -m tests.fleet.launch.procs.forker"
-ready = {{ line = "grandchild", timeout_s = 30 }}
-
-[process.stubborn]
-command = "python -m tests.fleet.launch.procs.stubborn"
-ready = {{ line = "stubborn ready", timeout_s = 30 }}
-after = ["forker"]
-
-[process.crasher]
-command = "python -m tests.fleet.launch.procs.crasher {workdir}/runs.txt 1"
-restart = "on-failure"
-backoff_s = 5
-"""
+def _fleet(fleet: str, workdir) -> str:
+    """A forker, a process that ignores SIGTERM, and a crasher waiting 5 s to be restarted."""
+    return fleet_toml(fleet, stop_grace_s=1, processes={
+        "forker": FORKER,
+        "stubborn": helper("stubborn", ready=ready("stubborn ready"), after=["forker"]),
+        "crasher": helper("crasher", f"{workdir}/runs.txt", "1", restart="on-failure", backoff_s=5),
+    })  # fmt: skip
 
 
 def _running_state(run_dir, timeout=40.0) -> dict:
@@ -54,7 +45,7 @@ def _grandchild(run_dir) -> int:
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
 def test_foreground_up_stops_every_child_on_signal(workdir, fleet, sig):
-    path = write_fleet(workdir / "fleet.toml", FLEET.format(fleet=fleet, workdir=workdir))
+    path = write_fleet(workdir / "fleet.toml", _fleet(fleet, workdir))
     run_dir = workdir / "runs" / fleet
     # Its own session, like a shell's foreground job: Ctrl-C goes to the whole process group.
     up = subprocess.Popen(
@@ -91,7 +82,7 @@ def test_foreground_up_stops_every_child_on_signal(workdir, fleet, sig):
 
 
 def test_down_cleans_up_after_a_killed_supervisor(workdir, fleet):
-    path = write_fleet(workdir / "fleet.toml", FLEET.format(fleet=fleet, workdir=workdir))
+    path = write_fleet(workdir / "fleet.toml", _fleet(fleet, workdir))
     run_dir = workdir / "runs" / fleet
     up = btfleet("up", str(path), cwd=workdir, timeout=90)
     assert up.returncode == 0, up.stderr

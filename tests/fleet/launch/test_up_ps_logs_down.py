@@ -16,46 +16,22 @@ import pytest
 
 from tests.conftest import btfleet_cmd, free_port, read_line_with, wait_for
 from tests.fleet.launch.conftest import TEST_ENV, alive, btfleet, by_name, ps_json, wait_gone, write_fleet
+from tests.fleet.launch.fleetfiles import FORKER, fleet_toml, helper, ready
 
 pytestmark = pytest.mark.e2e
 
 
 def fleet_file(workdir, fleet: str, port: int) -> str:
-    return f"""
-name = "{fleet}"
-connect = ["tcp/127.0.0.1:{port}"]
-stop_grace_s = 3
-
-[process.router]
-command = "btfleet router --listen tcp/127.0.0.1:{port}"
-ready = {{ line = "router ready", timeout_s = 30 }}
-
-[process.spy]
-command = "btfleet protocol spy"
-after = ["router"]
-restart = "on-failure"
-
-[process.member]
-command = "python -m tests.fleet.launch.procs.member robot m1"
-after = ["router"]
-alive = "robot/m1"
-ready = {{ line = "alive", timeout_s = 30 }}
-
-[process.crasher]
-command = "python -m tests.fleet.launch.procs.crasher {workdir}/crasher.runs 3"
-restart = "on-failure"
-max_restarts = 3
-backoff_s = 0.4
-backoff_max_s = 1.0
-
-[process.once]
-command = "python -m tests.fleet.launch.procs.crasher {workdir}/once.runs 4"
-restart = "no"
-
-[process.forker]
-command = "python -m tests.fleet.launch.procs.forker"
-ready = {{ line = "grandchild", timeout_s = 30 }}
-"""
+    endpoint = f"tcp/127.0.0.1:{port}"
+    return fleet_toml(fleet, connect=[endpoint], stop_grace_s=3, processes={
+        "router": {"command": f"btfleet router --listen {endpoint}", "ready": ready("router ready")},
+        "spy": {"command": "btfleet protocol spy", "after": ["router"], "restart": "on-failure"},
+        "member": helper("member", "robot", "m1", after=["router"], alive="robot/m1", ready=ready("alive")),
+        "crasher": helper("crasher", f"{workdir}/crasher.runs", "3", restart="on-failure", max_restarts=3,
+                          backoff_s=0.4, backoff_max_s=1.0),
+        "once": helper("crasher", f"{workdir}/once.runs", "4", restart="no"),
+        "forker": FORKER,
+    })  # fmt: skip
 
 
 def test_up_ps_logs_down_from_separate_terminals(workdir, fleet):
@@ -150,9 +126,7 @@ def _forker_line(run_dir, workdir) -> str:
 
 def test_second_up_on_a_running_run_dir_is_refused(workdir, fleet):
     path = write_fleet(
-        workdir / "fleet.toml",
-        f'name = "{fleet}"\nstop_grace_s = 1\n[process.sleeper]\n'
-        'command = "python -m tests.fleet.launch.procs.stubborn"\n',
+        workdir / "fleet.toml", fleet_toml(fleet, stop_grace_s=1, processes={"sleeper": helper("stubborn")})
     )
     run_dir = workdir / "run"
     first = btfleet("up", str(path), "--run-dir", str(run_dir), cwd=workdir)
@@ -170,20 +144,12 @@ def test_second_up_on_a_running_run_dir_is_refused(workdir, fleet):
 
 
 def test_failed_start_reports_the_process_and_leaves_nothing_running(workdir, fleet):
-    path = write_fleet(
-        workdir / "fleet.toml",
-        f"""name = "{fleet}"
-stop_grace_s = 1
-[process.early]
-command = "python -m tests.fleet.launch.procs.stubborn"
-[process.never]
-command = "python -m tests.fleet.launch.procs.stubborn"
-ready = {{ line = "a line it never prints", timeout_s = 1 }}
-[process.later]
-command = "python -m tests.fleet.launch.procs.stubborn"
-after = ["never"]
-""",
-    )
+    processes = {
+        "early": helper("stubborn"),
+        "never": helper("stubborn", ready=ready("a line it never prints", timeout_s=1)),
+        "later": helper("stubborn", after=["never"]),
+    }
+    path = write_fleet(workdir / "fleet.toml", fleet_toml(fleet, stop_grace_s=1, processes=processes))
     up = btfleet("up", str(path), cwd=workdir, timeout=60)
     assert up.returncode == 1
     assert "never failed to start: not ready after 1 s" in up.stdout
