@@ -132,6 +132,7 @@ class RobotAgent:
             self.planner,
             db=cfg.cid_db,
             arch=cfg.cid_arch,
+            synthetic=cfg.synthetic_battery,
             capabilities=cfg.capabilities,
             default_speed=cfg.max_v,
             threshold=cfg.retrain_threshold,
@@ -165,7 +166,13 @@ class RobotAgent:
         keep_alive = self.participant.keep_alive
         self.skills = Skills(
             bidder=Bidder(
-                f, cid, node, speed=self.checks.speed, route_leg=self.checks.route_leg, keep_alive=keep_alive
+                f,
+                cid,
+                node,
+                speed=self.checks.gate_speed,
+                route_leg=self.checks.route_leg,
+                keep_alive=keep_alive,
+                hold_s=cfg.award_hold_s,
             ),
             executor=Executor(f, cid, self.steering, node),
             transfer=Transfer(f, node),

@@ -26,7 +26,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from protocol import keys
+from protocol import keys, profiles
 from protocol.messages import AuctionAnnouncement, Award, AwardAck, Bid, BidKind, GoTo, Pose, Task
 
 from .bt import SUCCESS
@@ -39,8 +39,9 @@ log = logging.getLogger("btfleet.robot.bidder")
 
 #: Announcements remembered (for repeats) before the oldest are forgotten.
 MEMORY = 512
-#: Simulated seconds a free robot may hold an award back while a round it bid better for is open.
-HOLD_S = 0.5
+#: Simulated seconds a free robot may hold an award back while a round it bid better for is open (the
+#: default profile's ``award_hold_s``; the seed takes the first acceptable award).
+HOLD_S = float(profiles.default("award_hold_s"))
 
 
 @dataclass
@@ -55,16 +56,19 @@ class _Held:
 class Bidder:
     """Answers announcements with bids and awards with acknowledgements; one instance per robot.
 
-    ``speed`` is the CID's V (the cruising speed), ``route_leg`` the rest of the current task's route and
-    the path being followed on it, ``keep_alive`` the lockstep Keep-alive between the parts of a long step.
+    ``speed`` is the V of the bid-time CanContinue gate (None: no gate, the seed profile), ``route_leg`` the
+    rest of the current task's route and the path being followed on it, ``keep_alive`` the lockstep
+    Keep-alive between the parts of a long step, ``hold_s`` how long an award may be held back (``HOLD_S``).
     """
 
-    def __init__(self, ctx: RobotContext, cid: RobotCID, out: Outbox, *, speed: Callable[[], float],
-                 route_leg: Callable[[], RouteLeg], keep_alive: Callable[[], object]) -> None:  # fmt: skip
+    def __init__(self, ctx: RobotContext, cid: RobotCID, out: Outbox, *, speed: Callable[[], float | None],
+                 route_leg: Callable[[], RouteLeg], keep_alive: Callable[[], object],
+                 hold_s: float = HOLD_S) -> None:  # fmt: skip
         self.ctx = ctx
         self.cid = cid
         self.out = out
         self.speed = speed
+        self.hold_s = hold_s
         self.route_leg = route_leg
         self.keep_alive = keep_alive
         self.pending: list[tuple[AuctionAnnouncement, str]] = []
@@ -93,7 +97,7 @@ class Bidder:
     def negotiate(self) -> Outcome:
         """Bid on what was announced, take the best acceptable award. Always SUCCESS (seed 3.2.1).
 
-        An award is held back (not answered) for up to ``HOLD_S`` while a round we bid better for is still
+        An award is held back (not answered) for up to ``hold_s`` while a round we bid better for is still
         open: stations close a step or two apart, and the robot should take its best task, not the first.
         """
         self._negotiated_in = self.ctx.tick_no
@@ -119,11 +123,11 @@ class Bidder:
     def _better_pending(self, award: Award) -> bool:
         ag = self.ctx
         first = self._award_seen.setdefault(award.auction_id, ag.now)
-        if award.auction_id in self.decided or ag.now - first >= HOLD_S:
+        if award.auction_id in self.decided or ag.now - first >= self.hold_s:
             return False
         mine = self._our_value(award)
         for aid, (ann, bid, _result, basis) in reversed(self.answered.items()):
-            if ann.deadline + HOLD_S < ag.now:
+            if ann.deadline + self.hold_s < ag.now:
                 break  # older rounds are closed (announcements are answered in order)
             other = aid != award.auction_id and aid not in self.decided and basis is None
             if other and bid.kind == BidKind.BID and self._key(bid) < mine:
@@ -136,8 +140,11 @@ class Bidder:
         ``queue_open``: committed to a task it can finish, with room in its queue, so it bids for a station's
         next task after the current one. While calling for help the robot stays silent to announcements:
         stations take any bid as a sign that it works again (docs/station.md, robot flow 8). Awards are
-        still declined.
+        still declined. In the tick the robot handed its task over, everything waits for the next tick's
+        NegotiateTask (a CANNOT now would be its answer to every repeat of the announcement).
         """
+        if self.ctx.transferred and not helping:
+            return Outcome(SUCCESS)  # handed over in this tick (CommitmentChanged): the next NegotiateTask answers
         queue = queue_open and not helping
         for ann, role in self._take_announcements():
             if queue and role == "station":

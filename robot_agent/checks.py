@@ -2,11 +2,13 @@
 
 Perception fails on no or stale state, an empty battery or a robot that wants to move and cannot; the CID
 checks (seed 3.3.5) predict the final battery along the rest of the task or to the nearest station, at the
-cruising speed (``CruiseSpeed``). A check that fails says why in ``RobotFacts.why`` (CallHelp sends it).
+cruising speed (``CruiseSpeed``) or, with ``check_speed = current``, this tick's. A check that fails says
+why in ``RobotFacts.why`` (CallHelp sends it).
 A CID check is recomputed only when what it depends on changed (``Recheck``): the route (a new task, a
 sub-task done), the robot moved more than ``MOVE_M``, its battery changed more than ``BATTERY_PCT`` or its
 cruising speed more than ``SPEED_REL``, or ``check_period_s`` passed; CanReturn reads the station fields
-(``Planner.station_leg``: a lookup and a walk, no search). A tick must not cost a plan.
+(``Planner.station_leg``: a lookup and a walk, no search). A tick must not cost a plan. With
+``check_period_s = 0`` (the seed profile) both are computed on every tick.
 """
 
 from __future__ import annotations
@@ -118,8 +120,16 @@ class Checks:
 
     # The CID's inputs ---------------------------------------------------------------------------------
     def speed(self) -> float:
-        """The CID's V for CanContinue, CanReturn and bids (``CruiseSpeed``)."""
+        """The CID's V for CanContinue and CanReturn: ``CruiseSpeed``, or with ``check_speed = current`` this
+        tick's reading (the seed's "current robot speed"), floored at the slowest speed of the synthetic data."""
+        if self.cfg.check_speed == "current":
+            st = self.facts.body.state
+            return max(abs(st.velocity.v) if st is not None else 0.0, self.cruise.floor)
         return self.cruise.value(self.cid.avg_speed)
+
+    def gate_speed(self) -> float | None:
+        """The speed of the bid-time CanContinue gate (``RobotCID.bid``), None without the gate (``bid_gate``)."""
+        return self.speed() if self.cfg.bid_gate else None
 
     def track_speed(self) -> None:
         st = self.facts.body.state
@@ -159,19 +169,24 @@ class Checks:
         return self.cid.can_reach(route, self.facts.battery(), self.speed(), following)
 
     def can_continue(self) -> bool:
-        """CanContinue: FB > 0 along the rest of the task; once false it stays false for this task."""
+        """CanContinue: FB > 0 along the rest of the task; with ``continue_latch``, once false it stays false
+        for this task (without it, it is asked again on every tick and a transfer under way is abandoned
+        when it holds again: ``Transfer.halt``)."""
         f = self.facts
         a = f.assignment
         if a is None or a.task is None:
             return True
-        if f.cannot_continue == a.auction_id:
+        if f.cannot_continue == a.auction_id and self.cfg.continue_latch:
             f.why = (HelpReason.BATTERY, f.continue_reason)
             return False
         done = sum(s.done for s in a.task.body)
         result = self._check("continue", (a.auction_id, done), self._can_reach_goal)
+        if result.ok and f.cannot_continue == a.auction_id:
+            f.cannot_continue = None  # not latched: it can continue again
         if not result.ok:
             f.cannot_continue = a.auction_id
-            f.gave_up[a.task_id] = f.now
+            if self.cfg.bid_gate:  # the other bid-time gate: no bid for it until docked (``Bidder._answer``)
+                f.gave_up[a.task_id] = f.now
             f.continue_reason = result.reason
             f.why = (HelpReason.BATTERY, result.reason)
             log.info("cannot continue %s: %s", a.task_id, result.reason)

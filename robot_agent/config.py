@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from protocol.messages import Pose
+from protocol.profiles import default as _profile
 
 
 @dataclass
@@ -16,7 +17,11 @@ class RobotConfig:
     id: str
     tree: Path | None = None
     cid_db: str = ":memory:"
-    cid_arch: str = "default"
+    #: The profile the knobs below were taken from (protocol.profiles; explicit options win over it).
+    profile: str = "default"
+    cid_arch: str = _profile("cid_arch")
+    #: The battery rule of the initial weights' synthetic data: ``words`` (5 %/min) or ``formula`` (dB = dT x 0.05).
+    synthetic_battery: str = _profile("synthetic_battery")
     capabilities: tuple[str, ...] = ()
     max_v: float = 0.5
     max_w: float = 1.5
@@ -28,9 +33,17 @@ class RobotConfig:
     initial_battery_pct: float | None = None
     #: The longest a CID check's answer (CanContinue, CanReturn) is kept, simulated seconds; it is recomputed
     #: sooner when the robot moved, its battery or its speed changed (``checks.MOVE_M`` and the others).
-    check_period_s: float = 10.0
+    check_period_s: float = _profile("check_period_s")
+    #: CanContinue/CanReturn's V: ``cruise`` (``checks.CruiseSpeed``) or ``current`` (this tick's reading).
+    check_speed: str = _profile("check_speed")
+    #: A CanContinue that failed stays false for that assignment.
+    continue_latch: bool = _profile("continue_latch")
+    #: Bid-time gates: CANNOT where CanContinue would fail at the task's start, or for a task given up.
+    bid_gate: bool = _profile("bid_gate")
+    #: Simulated seconds a free robot may hold an award back while a round it bid better for is open.
+    award_hold_s: float = _profile("award_hold_s")
     #: Tasks the robot takes on after the one under way (bidding for them while committed); 0: none.
-    queue_depth: int = 1
+    queue_depth: int = _profile("queue_depth")
     info_period_s: float = 2.0
     #: The planned path is sent on every change and again this often (simulated s) for late monitors.
     plan_period_s: float = 5.0

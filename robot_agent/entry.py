@@ -106,6 +106,12 @@ def run_robot(
     retrain_epochs: int = 100,
     check_period: float = 10.0,
     queue_depth: int = 1,
+    profile: str = "default",
+    synthetic_battery: str = "words",
+    check_speed: str = "cruise",
+    continue_latch: bool = True,
+    bid_gate: bool = True,
+    award_hold: float = 0.5,
     stuck_s: float = 30.0,
     seed: int = 0,
     field_cache: str | None = None,
@@ -139,6 +145,10 @@ def run_robot(
         _fail(str(exc))
     if cid_arch not in ("default", "paper"):
         _fail(f"--cid-arch {cid_arch!r}: use default or paper")
+    if synthetic_battery not in ("words", "formula"):
+        _fail(f"--synthetic-battery {synthetic_battery!r}: use words or formula")
+    if check_speed not in ("cruise", "current"):
+        _fail(f"--check-speed {check_speed!r}: use cruise or current")
     try:
         cid_path = cid_db or str(robot_cid_db(fleet, id_))
     except KeyGrammarError as exc:
@@ -181,6 +191,12 @@ def run_robot(
         retrain_epochs=retrain_epochs,
         check_period_s=check_period,
         queue_depth=queue_depth,
+        profile=profile,
+        synthetic_battery=synthetic_battery,
+        check_speed=check_speed,
+        continue_latch=continue_latch,
+        bid_gate=bid_gate,
+        award_hold_s=award_hold,
         stuck_s=stuck_s,
         seed=seed,
         field_cache=field_cache or None,

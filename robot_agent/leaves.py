@@ -9,7 +9,7 @@ leaf               kind       behaviour
 Perception         Action     this tick's sensing: fails (with the reason) on no/stale state, an
                               empty battery (immobile) or a robot that wants to move and cannot
 CallHelp           Action     recurrent HelpCall (id, position, reason), RUNNING while needed
-IsCommitted        Condition  the robot holds a task
+IsCommitted        Condition  the robot holds a task, or held one it handed over in this tick
 IsNotCommitted     Condition  it does not
 CanContinue        Condition  CID: one virtual task along the rest of the task, FB > 0
 TransferTask       Action     auction the rest of the task (robot as auctioneer); RUNNING meanwhile
@@ -86,8 +86,12 @@ def registry(skills: Skills, checks: Checks, ctx: RobotContext, apply: Callable[
     ex, tr, rc, hp, bd = skills.executor, skills.transfer, skills.recharger, skills.help, skills.bidder
     reg.register("Perception", _action(checks.perceive), description="Read the robot's sensors and state")
     reg.register("CallHelp", _action(hp.call, hp.halt), description="Send the recurrent help signal")
-    reg.register("IsCommitted", _condition(lambda: ctx.assignment is not None), description="Has a task")
-    reg.register("IsNotCommitted", _condition(lambda: ctx.assignment is None), description="Has no task")
+    # A task handed over in this tick still counts as held until the tick ends (the seed's tick reads the
+    # commitment once): Keep-alive passes (CanContinue holds with no task left) and Task selection ends in
+    # CommitmentChanged, Figure 24's third branch, instead of negotiating in the same tick.
+    committed = lambda: ctx.assignment is not None or ctx.transferred  # noqa: E731
+    reg.register("IsCommitted", _condition(committed), description="Has a task")
+    reg.register("IsNotCommitted", _condition(lambda: not committed()), description="Has no task")
     reg.register("CanContinue", _condition(checks.can_continue), description="CID: can finish the task")
     reg.register("TransferTask", _action(lambda: apply(tr.tick()), tr.halt), description="Auction the rest of the task")
     reg.register("CanReturn", _condition(checks.can_return), description="CID: can reach the nearest station")

@@ -2,8 +2,9 @@
 
 The robot has one command line, parsed with argparse so that a robot process never imports typer or
 click (about 12 MB of resident memory each). ``btfleet robot`` hands its arguments here unchanged.
-Defaults come from ``RobotConfig``; a bad value exits with status 2 and a one-line message naming the
-option, as every other ``btfleet`` command does.
+Defaults come from ``RobotConfig``, and ``--profile``'s values for the knobs not given
+(``robot_agent.profiles``); a bad value exits with status 2 and a one-line message naming the option, as
+every other ``btfleet`` command does.
 """
 
 from __future__ import annotations
@@ -40,7 +41,12 @@ OPTIONS: list[tuple] = [
     ("--tree", "tree", Path, None, "BehaviorTree.CPP v4 XML (default: the shipped tree).", None, None),
     ("--cid-db", "cid_db", str, None,
      "CID SQLite file (default: robot-<id>.cid.db in the fleet's data directory, see README).", None, None),
+    ("--profile", "profile", str, _D.profile,
+     "default (btfleet) or seed (chapter 3 as written): the knobs' values unless given (docs/profiles.md).", None,
+     "BTFLEET_PROFILE"),
     ("--cid-arch", "cid_arch", str, _D.cid_arch, "CID network: default or paper (4-20-20-2 linear).", None, None),
+    ("--synthetic-battery", "synthetic_battery", str, _D.synthetic_battery,
+     "Initial weights' battery rule: words (dB = 5 x dT) or formula (dB = dT x 0.05).", None, None),
     ("--capabilities", "capabilities", str, "", "Comma-separated capabilities, e.g. lift,handover.", None, None),
     ("--max-v", "max_v", float, _D.max_v, "Top speed, m/s.", (0.01, 10), None),
     ("--max-w", "max_w", float, _D.max_w, "Top turn rate, rad/s.", (0.01, 20), None),
@@ -54,6 +60,14 @@ OPTIONS: list[tuple] = [
     ("--retrain-epochs", "retrain_epochs", int, _D.retrain_epochs, "Most epochs per retraining.", (1, None), None),
     ("--check-period", "check_period", float, _D.check_period_s, "Longest a CanContinue/CanReturn is kept, sim s.",
      (0, None), None),
+    ("--check-speed", "check_speed", str, _D.check_speed,
+     "CanContinue/CanReturn's speed: cruise (smoothed) or current (this tick's).", None, None),
+    ("--continue-latch", "continue_latch", "bool", _D.continue_latch, "A failed CanContinue stays false for the task.",
+     None, None),
+    ("--bid-gate", "bid_gate", "bool", _D.bid_gate, "Bid CANNOT where CanContinue would fail at the start.", None,
+     None),
+    ("--award-hold", "award_hold", float, _D.award_hold_s, "Hold an award back while a better round is open, sim s.",
+     (0, 60), None),
     ("--queue-depth", "queue_depth", int, _D.queue_depth, "Tasks to queue after the one under way (0 or 1).",
      (0, 1), None),
     ("--stuck-after", "stuck_s", float, _D.stuck_s, "No 0.5 m of progress for this long: call help.", (1, None),
@@ -128,4 +142,7 @@ def parse(argv: list[str], env: dict[str, str] | None = None) -> argparse.Namesp
             continue
         joined.append(argv[i])
         i += 1
-    return parser(env).parse_args(joined)
+    ap = parser(env)
+    from robot_agent.profiles import apply
+
+    return apply(ap, joined, ap.parse_args(joined))

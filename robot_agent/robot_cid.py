@@ -72,6 +72,7 @@ class RobotCID:
         *,
         db: str = ":memory:",
         arch: str = "default",
+        synthetic: str = "words",
         capabilities: tuple[str, ...] = (),
         default_speed: float = 0.5,
         threshold: float = 0.2,
@@ -81,7 +82,7 @@ class RobotCID:
     ) -> None:
         self.planner = planner
         self.store = CIDStore(db)
-        self.slot = ModelSlot(load_model(self.store, arch))
+        self.slot = ModelSlot(load_model(self.store, arch, synthetic))
         self.trainer = Trainer(self.slot, self.store, threshold=threshold, min_rows=min_rows, max_epochs=max_epochs,
                                seed=seed)  # fmt: skip
         self.capabilities = tuple(capabilities)

@@ -25,6 +25,9 @@ def train_synthetic(
     rows: Annotated[int, typer.Option("--rows", min=10, help="Synthetic rows (the seed uses 10,000).")] = 10_000,
     max_epochs: Annotated[int, typer.Option("--max-epochs", min=1, help="Stop here if 96 % is never reached.")] = 200,
     target: Annotated[float, typer.Option("--target", min=0, max=1, help="Test accuracy to stop at.")] = 0.96,
+    battery: Annotated[
+        str, typer.Option("--synthetic-battery", help="Battery rule: words (dB = 5 x dT) or formula (dB = dT x 0.05).")
+    ] = "words",
 ) -> None:
     """Train the initial network on the seed's synthetic data; print loss and accuracy per epoch."""
     from robot_agent.cid import model, synthetic
@@ -34,7 +37,9 @@ def train_synthetic(
         raise typer.BadParameter(
             f"unknown architecture {arch!r}; expected one of {', '.join(ARCHS)}", param_hint="--arch"
         )
-    train, test = synthetic.generate(rows, seed).split(0.8, seed)
+    if battery not in synthetic.BATTERY_RULES:
+        raise typer.BadParameter(f"{battery!r}: use words or formula", param_hint="--synthetic-battery")
+    train, test = synthetic.generate(rows, seed, battery).split(0.8, seed)
 
     def show(e: model.EpochLog) -> None:
         typer.echo(
@@ -49,6 +54,7 @@ def train_synthetic(
     last = history[-1]
     summary = {
         "arch": arch,
+        "synthetic_battery": battery,
         "layout": trained.layout,
         "seed": seed,
         "rows": rows,

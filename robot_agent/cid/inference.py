@@ -113,12 +113,16 @@ class CIDModel:
         return cls.from_bytes(Path(path).read_bytes(), str(path))
 
 
-def packaged(arch: str = "default") -> CIDModel:
-    """The initial weights shipped with btfleet (trained on the seed's synthetic data)."""
+def packaged(arch: str = "default", battery: str = "words") -> CIDModel:
+    """The initial weights shipped with btfleet, trained on the seed's synthetic data with the battery rule
+    ``battery`` (``synthetic.BATTERY_RULES``): ``<arch>.npz`` for ``words``, ``<arch>-formula.npz``."""
     if arch not in ARCHS:
         raise ValueError(f"unknown CID architecture {arch!r} (expected one of {', '.join(ARCHS)})")
-    data = resources.files("robot_agent.cid").joinpath("weights", f"{arch}.npz").read_bytes()
-    return CIDModel.from_bytes(data, f"robot_agent/cid/weights/{arch}.npz")
+    if battery not in ("words", "formula"):
+        raise ValueError(f"unknown synthetic battery rule {battery!r} (expected words or formula)")
+    name = f"{arch}.npz" if battery == "words" else f"{arch}-{battery}.npz"
+    data = resources.files("robot_agent.cid").joinpath("weights", name).read_bytes()
+    return CIDModel.from_bytes(data, f"robot_agent/cid/weights/{name}")
 
 
 class ModelSlot:

@@ -1,9 +1,9 @@
 """The seed's synthetic training data (3.3.6), identical for every robot.
 
 Start and goal uniform in [-50, 50] m, battery 10-100 %, speed 0.1-0.5 m/s, D the Euclidean
-distance (so d = D and np = 1), dT = (D / V) / 60 minutes, and the battery drains at 5 % per
-minute: dB = 5 x dT. (The seed's formula reads dB = dT x 0.05, which contradicts its own
-"5 % per minute"; we follow the rate in words.)
+distance (so d = D and np = 1), dT = (D / V) / 60 minutes. The battery rule has two readings
+(``BATTERY_RULES``): the seed's words, "5 % per minute" (``words``: dB = 5 x dT, the default profile),
+and its formula as written, dB = dT x 0.05 with B in % (``formula``: the seed profile).
 """
 
 from __future__ import annotations
@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-BATTERY_PCT_PER_MIN = 5.0
+#: Battery % per minute of each reading of the seed's rule (``synthetic_battery`` in protocol.profiles).
+BATTERY_RULES = {"words": 5.0, "formula": 0.05}
 
 
 @dataclass(frozen=True)
@@ -33,8 +34,10 @@ class Dataset:
         return len(self.x)
 
 
-def generate(n: int = 10_000, seed: int = 0) -> Dataset:
-    """``n`` synthetic rows from a generator seeded with ``seed``."""
+def generate(n: int = 10_000, seed: int = 0, rule: str = "words") -> Dataset:
+    """``n`` synthetic rows from a generator seeded with ``seed``, with the battery rule ``rule``."""
+    if rule not in BATTERY_RULES:
+        raise ValueError(f"unknown battery rule {rule!r} (expected one of {', '.join(BATTERY_RULES)})")
     rng = np.random.default_rng(seed)
     start = rng.uniform(-50.0, 50.0, size=(n, 2))
     goal = rng.uniform(-50.0, 50.0, size=(n, 2))
@@ -42,6 +45,6 @@ def generate(n: int = 10_000, seed: int = 0) -> Dataset:
     speed = rng.uniform(0.1, 0.5, size=n)
     dist = np.hypot(*(goal - start).T)
     dt = dist / speed / 60.0
-    db = dt * BATTERY_PCT_PER_MIN
+    db = dt * BATTERY_RULES[rule]
     x = np.stack([dist, np.ones(n), battery, speed], axis=1)
     return Dataset(x, np.stack([dt, db], axis=1))

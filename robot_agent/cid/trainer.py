@@ -23,15 +23,16 @@ from .store import CIDStore
 log = logging.getLogger(__name__)
 
 
-def load_model(store: CIDStore, arch: str = "default") -> CIDModel:
-    """The robot's own network from its database, else the packaged initial weights of ``arch``."""
+def load_model(store: CIDStore, arch: str = "default", synthetic: str = "words") -> CIDModel:
+    """The robot's own network from its database, else the packaged initial weights of ``arch`` (trained
+    with the synthetic battery rule ``synthetic``)."""
     saved = store.load_weights()
     if saved is not None and saved[0] == arch:
         try:
             return CIDModel.from_bytes(saved[1], f"{store.path} (cid_model)")
         except ValueError as exc:
             log.warning("ignoring unreadable CID weights in %s: %s", store.path, exc)
-    return packaged(arch)
+    return packaged(arch, synthetic)
 
 
 @dataclass(frozen=True)

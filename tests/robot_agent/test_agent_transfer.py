@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from protocol.messages import Drop, GoTo, Handover, Pick, TaskState
+from protocol.messages import Drop, GoTo, Handover, NodeStatus, Pick, TaskState
+from robot_agent import trees
+from robot_agent.bt.builder import load_tree, stub_leaves
 
 pytestmark = pytest.mark.e2e
 
@@ -42,3 +44,29 @@ def test_low_battery_robot_transfers_its_task_with_the_payload(start_world, star
     assert handover.from_robot == "r1" and abs(handover.x - ann.task.start.x) < 1e-6
     # r1 was freed by the handover: its latest RobotInfo holds no task.
     s.wait(lambda: [i for i in s.heard.infos if i.robot == "r1"][-1].committed_task is None, 10, "r1 free")
+    # Out of battery by the handover (Perception fails, CallHelp runs): Task selection is not ticked then.
+
+
+def test_a_robot_that_hands_its_task_over_ends_that_tick_in_commitment_changed(start_world, start_robot, station):
+    """Figure 24's third branch: no payload, so the handover is done while r1 can still move; in that tick
+    Task selection fails "Get a task" (the task counts as held until the tick ends) and ExecuteTask (no task
+    left), and succeeds in CommitmentChanged."""
+    start_world("--expect", "3")
+    s = station()
+    start_robot("r1", "--spawn", "4,4,0", "--battery-wh", "1.0", "--battery-pct", "8")
+    start_robot("r2", "--spawn", "21.5,4.6,3.14")
+    task = s.task((4.0, 4.0), (20.0, 4.0), body=[GoTo(x=4.0, y=4.0), GoTo(x=20.0, y=4.0)])
+    auction = s.announce(task)
+    s.wait_bid(auction, "r1")
+    s.wait_bid(auction, "r2")
+    assert s.award(task, "r1").accept
+    done = s.wait_completed(task.header.id, 120)
+    assert done.robot == "r2" and done.round == 2
+    ids = {name: i for i, _parent, _type, name in load_tree(trees.path("robot"), leaf_factory=stub_leaves).node_table()}
+    succeeded = (ids["CommitmentChanged"], NodeStatus.SUCCESS)
+    changed = s.wait(lambda: [m for m in s.heard.bt if m.robot == "r1" and succeeded in m.changes], 10,
+                     "CommitmentChanged")  # fmt: skip
+    assert len(changed) == 1
+    tick = dict(changed[0].changes)
+    assert tick[ids["IsNotCommitted"]] == NodeStatus.FAILURE and tick[ids["ExecuteTask"]] == NodeStatus.FAILURE
+    assert ids["NegotiateTask"] not in tick, "no negotiation in the tick of the handover"
