@@ -3,6 +3,7 @@
 ```toml
 name = "demo"                          # fleet namespace; the run directory defaults to ./runs/demo
 connect = ["tcp/127.0.0.1:7447"]       # exported to children as BTFLEET_CONNECT; `btfleet ps` asks it
+profile = "seed"                       # optional: exported as BTFLEET_PROFILE (docs/profiles.md)
 
 [process.router]
 command = "btfleet router --listen tcp/127.0.0.1:7447"
@@ -32,11 +33,12 @@ import sys
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import msgspec
 
 from fleet.launch.spec import RESTART_POLICIES, Plan, ProcessSpec, Ready, RestartPolicy
+from protocol import profiles
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
 _VAR = re.compile(r"\$(?:\$|\{([A-Za-z_][A-Za-z0-9_]*)(?::-([^}]*))?\})")
@@ -81,6 +83,8 @@ class _Fleet(msgspec.Struct, forbid_unknown_fields=True):
     name: str
     process: dict[str, dict[str, Any]]
     connect: list[str] = []
+    #: protocol/profiles.py; None: each process's own default.
+    profile: Literal["default", "seed"] | None = None
     run_dir: str | None = None
     stop_grace_s: Positive = 5.0
     env: dict[str, str] = {}
@@ -89,6 +93,7 @@ class _Fleet(msgspec.Struct, forbid_unknown_fields=True):
 _HINTS = {
     "restart": f"use one of {', '.join(RESTART_POLICIES)}",
     "command": 'a string such as "btfleet router" or a list of arguments',
+    "profile": "use default or seed",
 }
 
 
@@ -251,6 +256,33 @@ def parse(
         if "/" not in endpoint:
             raise FleetFileError(f"{source}: connect[{i}]: {endpoint!r} needs a protocol, e.g. tcp/127.0.0.1:7447")
 
+    entries = _entries(fleet, source)
+    owners = _owners(entries, source)
+    stages = _stages(entries, owners, source)
+    base = Path(run_dir) if run_dir is not None else Path(fleet.run_dir or f"runs/{fleet.name}")
+    root = base if base.is_absolute() else cwd / base
+    fleet_env = {"BTFLEET_FLEET": fleet.name, "PYTHONUNBUFFERED": "1"}
+    if fleet.connect:
+        fleet_env["BTFLEET_CONNECT"] = ",".join(fleet.connect)
+    if fleet.profile is not None:
+        fleet_env[profiles.ENV] = fleet.profile
+    fleet_env.update(fleet.env)
+    specs: list[ProcessSpec] = []
+    for table in sorted(entries, key=lambda t: stages[t]):
+        after = sorted({n for ref in entries[table].after for n, t in owners.items() if t == ref or n == ref})
+        specs += _specs(entries[table], table, fleet.name, stages[table], after, fleet_env, root, cwd, aliases, source)
+    return Plan(
+        name=fleet.name,
+        run_dir=str(root),
+        processes=specs,
+        connect=list(fleet.connect),
+        stop_grace_s=fleet.stop_grace_s,
+        source=source,
+    )
+
+
+def _entries(fleet: _Fleet, source: str) -> dict[str, _Process]:
+    """Each ``[process.NAME]`` table, checked."""
     entries: dict[str, _Process] = {}
     for table, raw in fleet.process.items():
         if not _NAME.match(table) or "@" in table:
@@ -261,7 +293,11 @@ def parse(
             entries[table] = msgspec.convert(raw, _Process)
         except msgspec.ValidationError as exc:
             raise _error(source, exc, f"process.{table}") from None
+    return entries
 
+
+def _owners(entries: dict[str, _Process], source: str) -> dict[str, str]:
+    """Process name -> its table, every name unique."""
     owners: dict[str, str] = {}
     for table, entry in entries.items():
         if not _instances(entry, table):
@@ -272,59 +308,44 @@ def parse(
             if name in owners or (name != table and name in entries):
                 raise FleetFileError(f"{source}: process.{table}: duplicate process name {name!r}")
             owners[name] = table
+    return owners
 
-    stages = _stages(entries, owners, source)
-    base = Path(run_dir) if run_dir is not None else Path(fleet.run_dir or f"runs/{fleet.name}")
-    root = base if base.is_absolute() else cwd / base
-    fleet_env = {"BTFLEET_FLEET": fleet.name, "PYTHONUNBUFFERED": "1"}
-    if fleet.connect:
-        fleet_env["BTFLEET_CONNECT"] = ",".join(fleet.connect)
-    fleet_env.update(fleet.env)
 
-    specs: list[ProcessSpec] = []
-    for table in sorted(entries, key=lambda t: stages[t]):
-        entry, stage = entries[table], stages[table]
-        where = f"process.{table}"
-        ready = _check_ready(entry.ready, f"{where}.ready", source)
-        after = sorted({n for ref in entry.after for n, t in owners.items() if t == ref or n == ref})
-        for name, instance in _instances(entry, table):
-            fill = {"instance": instance, "name": name, "fleet": fleet.name}
-            proc_cwd = Path(_fill(entry.cwd, **fill)) if entry.cwd else cwd
-            proc_cwd = proc_cwd if proc_cwd.is_absolute() else cwd / proc_cwd
-            if not proc_cwd.is_dir():
-                raise FleetFileError(f"{source}: {where}.cwd: {str(proc_cwd)!r} is not a directory")
-            command = entry.command
-            command = _fill(command, **fill) if isinstance(command, str) else [_fill(w, **fill) for w in command]
-            log = Path(_fill(entry.log, **fill)) if entry.log else root / "logs" / f"{name}.log"
-            specs.append(
-                ProcessSpec(
-                    name=name,
-                    argv=_argv(command, aliases, proc_cwd, f"{where}.command", source),
-                    log=str(log if log.is_absolute() else cwd / log),
-                    group=entry.group or table,
-                    env={**fleet_env, **{k: _fill(v, **fill) for k, v in entry.env.items()}},
-                    cwd=str(proc_cwd),
-                    restart=entry.restart,
-                    max_restarts=entry.max_restarts,
-                    backoff_s=entry.backoff_s,
-                    backoff_max_s=max(entry.backoff_max_s, entry.backoff_s),
-                    backoff_reset_s=entry.backoff_reset_s,
-                    ready=msgspec.structs.replace(ready, line=_fill(ready.line, **fill))
-                    if ready and ready.line
-                    else ready,
-                    after=after,
-                    alive=_fill(entry.alive, **fill) if entry.alive else None,
-                    stage=stage,
-                )
+def _specs(entry: _Process, table: str, fleet: str, stage: int, after: list[str], fleet_env: dict[str, str],
+           root: Path, cwd: Path, aliases: Mapping[str, list[str]], source: str) -> list[ProcessSpec]:  # fmt: skip
+    """The processes of one table, placeholders filled in per instance."""
+    where = f"process.{table}"
+    ready = _check_ready(entry.ready, f"{where}.ready", source)
+    specs = []
+    for name, instance in _instances(entry, table):
+        fill = {"instance": instance, "name": name, "fleet": fleet}
+        proc_cwd = Path(_fill(entry.cwd, **fill)) if entry.cwd else cwd
+        proc_cwd = proc_cwd if proc_cwd.is_absolute() else cwd / proc_cwd
+        if not proc_cwd.is_dir():
+            raise FleetFileError(f"{source}: {where}.cwd: {str(proc_cwd)!r} is not a directory")
+        command = entry.command
+        command = _fill(command, **fill) if isinstance(command, str) else [_fill(w, **fill) for w in command]
+        log = Path(_fill(entry.log, **fill)) if entry.log else root / "logs" / f"{name}.log"
+        specs.append(
+            ProcessSpec(
+                name=name,
+                argv=_argv(command, aliases, proc_cwd, f"{where}.command", source),
+                log=str(log if log.is_absolute() else cwd / log),
+                group=entry.group or table,
+                env={**fleet_env, **{k: _fill(v, **fill) for k, v in entry.env.items()}},
+                cwd=str(proc_cwd),
+                restart=entry.restart,
+                max_restarts=entry.max_restarts,
+                backoff_s=entry.backoff_s,
+                backoff_max_s=max(entry.backoff_max_s, entry.backoff_s),
+                backoff_reset_s=entry.backoff_reset_s,
+                ready=msgspec.structs.replace(ready, line=_fill(ready.line, **fill)) if ready and ready.line else ready,
+                after=after,
+                alive=_fill(entry.alive, **fill) if entry.alive else None,
+                stage=stage,
             )
-    return Plan(
-        name=fleet.name,
-        run_dir=str(root),
-        processes=specs,
-        connect=list(fleet.connect),
-        stop_grace_s=fleet.stop_grace_s,
-        source=source,
-    )
+        )
+    return specs
 
 
 def load(
