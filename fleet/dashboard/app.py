@@ -105,7 +105,32 @@ def make_app(
     """The dashboard for ``bridge``'s fleet; ``rate`` caps the frames per second sent to each browser."""
     if not (math.isfinite(rate) and 0.5 <= rate <= 60):
         raise ValueError(f"push rate {rate} Hz is outside 0.5..60")
-    period = 1.0 / rate
+    routes = [
+        *_api_routes(bridge, rate, token, studio=bool(mounts and "/studio/api" in mounts)),
+        WebSocketRoute("/ws", _live(bridge.state, 1.0 / rate)),
+        Mount("/static", app=StaticFiles(directory=STATIC), name="static"),
+    ]
+    routes += [Mount(path, app=sub) for path, sub in (mounts or {}).items()]
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app):
+        loop_task = asyncio.get_running_loop().create_task(bridge.run())
+        if on_ready is not None:
+            on_ready()
+        try:
+            yield
+        finally:
+            await bridge.close()
+            loop_task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await loop_task
+
+    app = Starlette(routes=routes, lifespan=lifespan)
+    return Guard(app, token, loopback_only)
+
+
+def _api_routes(bridge: FleetBridge, rate: float, token: str | None, studio: bool) -> list[Route]:
+    """The page and the JSON API."""
     state = bridge.state
 
     async def index(request: Request) -> Response:
@@ -115,7 +140,7 @@ def make_app(
         return response
 
     async def config(request: Request) -> Response:
-        return JSONResponse({"fleet": state.fleet, "rate": rate, "studio": bool(mounts and "/studio/api" in mounts)})
+        return JSONResponse({"fleet": state.fleet, "rate": rate, "studio": studio})
 
     async def full_state(request: Request) -> Response:
         return JSONResponse(state.full())
@@ -138,6 +163,18 @@ def make_app(
         if tree is None:
             return JSONResponse({"error": f"robot {robot_id!r} has not served its tree (yet)"}, status_code=404)
         return JSONResponse(to_jsonable(tree))
+
+    return [
+        Route("/", index),
+        Route("/api/config", config),
+        Route("/api/state", full_state),
+        Route("/api/history", history),
+        Route("/api/robots/{robot}/tree", robot_tree),
+    ]
+
+
+def _live(state, period: float) -> Callable:
+    """The WebSocket handler: push the sections that changed, at most once a ``period``."""
 
     async def live(ws: WebSocket) -> None:
         await ws.accept()
@@ -166,28 +203,4 @@ def make_app(
                     sent[name] = state.versions[name]
             await asyncio.sleep(period)
 
-    @contextlib.asynccontextmanager
-    async def lifespan(app):
-        loop_task = asyncio.get_running_loop().create_task(bridge.run())
-        if on_ready is not None:
-            on_ready()
-        try:
-            yield
-        finally:
-            await bridge.close()
-            loop_task.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await loop_task
-
-    routes = [
-        Route("/", index),
-        Route("/api/config", config),
-        Route("/api/state", full_state),
-        Route("/api/history", history),
-        Route("/api/robots/{robot}/tree", robot_tree),
-        WebSocketRoute("/ws", live),
-        Mount("/static", app=StaticFiles(directory=STATIC), name="static"),
-    ]
-    routes += [Mount(path, app=sub) for path, sub in (mounts or {}).items()]
-    app = Starlette(routes=routes, lifespan=lifespan)
-    return Guard(app, token, loopback_only)
+    return live
