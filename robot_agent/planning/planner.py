@@ -157,16 +157,11 @@ class Planner:
 
     def nearest_station(self, point: Point) -> StationPlan | None:
         """Path from ``point`` to the station nearest by path length (static map), or None."""
-        search = self._static
-        cell = self._snap(search, point)
-        if cell is None:
+        found = self._to_station(point)
+        if found is None:
             return None
-        best = self._nearest(search.index(*cell))
-        if best is None:
-            return None
-        length, sid = best
-        cells = search.path_from_field(self._fields[sid][1], cell)
-        return StationPlan(sid, self._smooth(search, point, self.stations[sid], cells, length))
+        sid, cells, length = found
+        return StationPlan(sid, self._smooth(self._static, point, self.stations[sid], cells, length))
 
     def leg_from(self, source: Point, target: Point) -> tuple[float, int] | None:
         """(d m, np) of the static leg from ``source`` to ``target``, off the distance field of ``source``.
@@ -192,6 +187,15 @@ class Planner:
     def station_leg(self, point: Point) -> tuple[str, float, int] | None:
         """(station, d m, np) of the static leg from ``point`` to the nearest station by path, off the
         station fields (a lookup and a walk, no search): CanReturn's input."""
+        found = self._to_station(point)
+        if found is None:
+            return None
+        sid, cells, _length = found
+        d, n = self._leg(self._static, cells, point, self.stations[sid])
+        return sid, d, n
+
+    def _to_station(self, point: Point) -> tuple[str, list[tuple[int, int]], float] | None:
+        """The nearest station by path from ``point`` (static map), the cells there and their length (cells)."""
         search = self._static
         cell = self._snap(search, point)
         if cell is None:
@@ -199,10 +203,8 @@ class Planner:
         best = self._nearest(search.index(*cell))
         if best is None:
             return None
-        sid = best[1]
-        cells = search.path_from_field(self._fields[sid][1], cell)
-        d, n = self._leg(search, cells, point, self.stations[sid])
-        return sid, d, n
+        length, sid = best
+        return sid, search.path_from_field(self._fields[sid][1], cell), length
 
     def _leg(self, search: SearchGrid, cells: list[tuple[int, int]], start: Point, goal: Point) -> tuple[float, int]:
         free = search.free.reshape(search.shape[0] + 2, search.shape[1] + 2)[1:-1, 1:-1]
