@@ -95,9 +95,8 @@ class Deadlines:
         a, limit = self.auction, self.auction.config.stuck_limit
         if call.reason != HelpReason.STUCK or not limit:
             return
-        entry = a.tasks.get(call.task_id) if call.task_id else None
-        if entry is None:
-            entry = next(iter(a.held_by(call.robot)), None)
+        # the task the call names (another station's counts there), else the one the caller works on
+        entry = a.tasks.get(call.task_id) if call.task_id else next(iter(a.held_by(call.robot)), None)
         if entry is None or entry.terminal:
             return
         point = heading_for(entry)

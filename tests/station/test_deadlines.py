@@ -66,6 +66,8 @@ def test_stuck_calls_count_per_point_and_progress_starts_the_count_again():
     assert e.state != TaskState.FAILED, "one call at (1, 1), one at (5, 5)"
     d.help_call(HelpCall(robot="r3", pose=Pose(x=0, y=0), reason=HelpReason.BATTERY, task_id=e.id))
     assert e.state != TaskState.FAILED, "only stuck calls count"
+    d.help_call(HelpCall(robot="r3", pose=Pose(x=0, y=0), reason=HelpReason.STUCK, task_id="s2-0001"))
+    assert e.state != TaskState.FAILED, "another station's task counts there"
     stuck("r3")
     assert e.state == TaskState.FAILED and e.reason.startswith("2 stuck help calls on the way to (5, 5) (r2, r3)")
     assert not d.stuck, "a failed task's counts are dropped"
