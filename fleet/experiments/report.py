@@ -71,20 +71,23 @@ def _predictions(add, head, preds) -> None:
     )
     add("| --- | --- | --- | --- | --- | --- |")
     seed_pred = {
-        "synthetic": "time ~2x off, battery up to 10x off",
+        "synthetic": "time ~2x off; battery under-predicted, real drain up to 10x the prediction (Fig 32)",
         "learned": 'errors "very small"',
         "paper": "(not reported separately)",
     }
+    ratios = {}
     for conf in ("synthetic", "learned", "paper"):
         ps = [p for p in preds if p["config"] == conf]
         rt = [p["dT_pred_min"] / p["dT_actual_min"] for p in ps if p["dT_actual_min"] > 0]
         rb = [p["dB_pred_pct"] / p["dB_actual_pct"] for p in ps if p["dB_actual_pct"] > 0]
+        ratios[conf] = sum(rb) / len(rb) if rb else math.nan
         add(
             f"| {conf} | {_f(head['mae'][conf]['dT_min'], 3)} | {_f(head['mae'][conf]['dB_pct'], 3)} | "
-            f"{_f(sum(rt) / len(rt) if rt else math.nan)} | {_f(sum(rb) / len(rb) if rb else math.nan)} | "
+            f"{_f(sum(rt) / len(rt) if rt else math.nan)} | {_f(ratios[conf])} | "
             f"{seed_pred[conf]} |"
         )
     add("")
+    add(_battery_direction(ratios["synthetic"]) + "\n")
     for n, name in (
         (31, "time_error_synthetic"),
         (32, "battery_error_synthetic"),
@@ -94,6 +97,23 @@ def _predictions(add, head, preds) -> None:
         (36, "battery_abs_error"),
     ):
         add(f"![Fig {n}](figures/fig{n}_{name}.png)")
+
+
+def _battery_direction(ratio: float) -> str:
+    """Figure 32's reading: the seed's synthetic CID under-predicts the battery; does ours?"""
+    if math.isnan(ratio):
+        return "Figure 32 (battery, synthetic CID): no completed task to compare."
+    if ratio > 1:
+        return (
+            f"Figure 32 (battery, synthetic CID): **opposite of the seed.** btfleet's synthetic CID over-predicts "
+            f"the battery (predicted/actual {ratio:.2f}); the seed's under-predicts it (real drain up to 10x the "
+            "prediction). The default profile trains on the seed's words (dB = 5 x dT); its formula as written "
+            "(dB = dT x 0.05, the seed profile) under-predicts in this world too (docs/profiles.md)."
+        )
+    return (
+        f"Figure 32 (battery, synthetic CID): under-predicted as in the seed (predicted/actual {ratio:.2f}; the "
+        "seed: real drain up to 10x the prediction)."
+    )
 
 
 def _totals(add, cfg, runs) -> None:
