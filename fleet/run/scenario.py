@@ -28,7 +28,7 @@ battery = { capacity_wh = 20, health = 1.0, initial_pct = 100 }
 [[task]]
 start = [5, 5]
 goal = [40, 40]
-requirements = ["lift"]
+requires = ["lift"]        # as `tasks submit --requires`; the old key `requirements` still loads
 release_s = 30
 subtasks = [{ kind = "go_to", x = 5, y = 5 }, { kind = "pick" }, { kind = "go_to", x = 40, y = 40 }, { kind = "drop" }]
 ```
@@ -43,7 +43,7 @@ from typing import Annotated, Literal
 
 import msgspec
 
-from protocol.messages.common import Capability, Id
+from protocol.messages.common import Capability, Id, validation_reason
 from protocol.messages.task import SubTask
 from world_server.maps import BUILTIN
 
@@ -90,7 +90,8 @@ class TaskSpec(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
 
     start: Annotated[list[Coord], msgspec.Meta(min_length=2, max_length=2)]
     goal: Annotated[list[Coord], msgspec.Meta(min_length=2, max_length=2)]
-    requirements: list[Capability] = []
+    #: Written ``requires`` (as ``tasks submit --requires``); ``parse`` takes the old ``requirements`` too.
+    requirements: list[Capability] = msgspec.field(default_factory=list, name="requires")
     priority: Annotated[int, msgspec.Meta(ge=0, le=1000)] = 0
     subtasks: list[SubTask] = []
     #: Simulated second before which the task is not auctioned.
@@ -197,9 +198,9 @@ _HINTS = {
 }
 
 
-def _error(source: str, exc: msgspec.ValidationError) -> ScenarioError:
-    """``... - at `$.robot[0].max_v``` -> ``file: robot[0].max_v: ...``."""
-    reason, _, where = str(exc).partition(" - at `$")
+def _error(source: str, exc: msgspec.ValidationError, doc: dict | None = None) -> ScenarioError:
+    """``... - at `$.robot[0].max_v``` -> ``file: robot[0].max_v: ...`` (a NaN in ``doc`` named as such)."""
+    reason, _, where = validation_reason(exc, doc).partition(" - at `$")
     field = where.rstrip("`").lstrip(".")
     missing = re.search(r"missing required field `(\w+)`", reason)
     unknown = re.search(r"unknown field `(\w+)`", reason)
@@ -221,15 +222,26 @@ def parse(doc: dict, source: str = "scenario", base_dir: Path | None = None) -> 
             doc[count] = len(doc[table])
     if isinstance(doc.get("task"), list) and "tasks_per_robot" not in doc:
         doc["tasks_per_robot"] = 0
+    if isinstance(doc.get("task"), list):
+        doc["task"] = [_old_requirements(t, i, source) for i, t in enumerate(doc["task"])]
     try:
         sc = msgspec.convert(doc, Scenario)
     except msgspec.ValidationError as exc:
-        raise _error(source, exc) from None
+        raise _error(source, exc, doc) from None
     sc = msgspec.structs.replace(sc, source=source, map=_resolve_map(sc.map, base_dir, f"{source}: map"))
     if sc.cid_from is not None and base_dir is not None:
         sc = msgspec.structs.replace(sc, cid_from=str((base_dir / sc.cid_from).resolve()))
     check(sc)
     return sc
+
+
+def _old_requirements(table, i: int, source: str):
+    """A task table's ``requirements`` (the key's old name) as ``requires``."""
+    if not isinstance(table, dict) or "requirements" not in table:
+        return table
+    if "requires" in table:
+        raise ScenarioError(f"{source}: task[{i}]: give requires or requirements (its old name), not both")
+    return {("requires" if k == "requirements" else k): v for k, v in table.items()}
 
 
 def load(path: str | Path | None) -> Scenario:
@@ -303,10 +315,11 @@ def with_overrides(sc: Scenario, **overrides) -> Scenario:
         given["cid_from"] = str(Path(given["cid_from"]).resolve())
     if "tasks_per_robot" in given:
         given["task"] = []  # --tasks-per-robot asks for generated tasks instead of the file's
+    data = {**msgspec.to_builtins(sc), **given}
     try:
-        out = msgspec.convert({**msgspec.to_builtins(sc), **given}, Scenario)
+        out = msgspec.convert(data, Scenario)
     except msgspec.ValidationError as exc:
-        raise _error(f"{sc.source or 'scenario'} (with command-line options)", exc) from None
+        raise _error(f"{sc.source or 'scenario'} (with command-line options)", exc, data) from None
     out = msgspec.structs.replace(out, source=sc.source)
     check(out)
     return out

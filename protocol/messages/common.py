@@ -82,16 +82,18 @@ def validation_reason(exc: msgspec.ValidationError, data: Any) -> str:
     at = _AT.search(text)
     if at is None or not text.startswith("Expected `float`"):
         return text
-    value = data
+    value, steps = data, _STEP.findall(at.group(1))
     try:
-        for name, index in _STEP.findall(at.group(1)):
+        for name, index in steps:
             value = value[int(index)] if index else (value[name] if isinstance(value, dict) else getattr(value, name))
     except (LookupError, AttributeError, TypeError):
         return text
     if not isinstance(value, float) or math.isfinite(value):
         return text
-    noun = "coordinate" if f"{COORDINATE_LIMIT_M:.1f}" in text.split(" - at ")[0] else "number"
-    return f"{not_finite(value)} is not a {noun}{text[at.start() :]}"
+    # NaN and -inf fail a coordinate's lower limit; +inf its upper one, which other fields may share.
+    limit = f"{COORDINATE_LIMIT_M:.1f}"
+    coordinate = f">= -{limit}" in text or (f"<= {limit}" in text and steps and steps[-1][0] in ("", "x", "y"))
+    return f"{not_finite(value)} is not a {'coordinate' if coordinate else 'number'}{text[at.start() :]}"
 
 
 class Point(msgspec.Struct, kw_only=True):

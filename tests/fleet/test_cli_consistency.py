@@ -121,3 +121,26 @@ def test_a_task_file_takes_requires_like_the_option_and_still_loads_requirements
     new.write_text('[[task]]\nstart = [1, 1]\ngoal = [2, 2]\nrequires = ["lift"]\n')
     old.write_text('[[task]]\nstart = [1, 1]\ngoal = [2, 2]\nrequirements = ["lift"]\n')
     assert load_tasks(new)[0].requirements == load_tasks(old)[0].requirements == ["lift"]
+
+
+def test_a_scenario_takes_requires_like_the_option_and_names_a_nan():
+    import math
+
+    from fleet.run.scenario import ScenarioError, parse, with_overrides
+
+    task = {"start": [5, 5], "goal": [40, 40]}
+    new = parse({"task": [{**task, "requires": ["lift"]}]}, "s.toml")
+    old = parse({"task": [{**task, "requirements": ["lift"]}]}, "s.toml")
+    assert new.task[0].requirements == old.task[0].requirements == ["lift"]
+    assert with_overrides(new, seed=3).task[0].requirements == ["lift"]
+    refused = {
+        "not both": {"task": [{**task, "requires": ["lift"], "requirements": ["lift"]}]},
+        "task[0].goal[0]: NaN is not a coordinate": {"task": [{**task, "goal": [math.nan, 5]}]},
+        "robot[0].start[0]: inf is not a coordinate": {"robot": [{"id": "r1", "start": [math.inf, 1]}]},
+        "speed: -inf is not a number": {"clock": "free", "speed": -math.inf},
+    }
+    for text, doc in refused.items():
+        with pytest.raises(ScenarioError, match=text.replace("[", r"\[").replace("]", r"\]")):
+            parse(doc, "s.toml")
+    with pytest.raises(ScenarioError, match="speed: inf is not a number"):
+        with_overrides(new, speed=math.inf)
