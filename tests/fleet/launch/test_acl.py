@@ -19,7 +19,8 @@ import zenoh
 from fleet.launch import acl, fleetfile
 from protocol import keys
 from tests.conftest import REPO, btfleet_cmd, free_port, wait_for
-from tests.fleet.launch.conftest import btfleet, by_name, ps_json
+from tests.fleet.launch.conftest import btfleet, by_name, ps_json, write_fleet
+from tests.fleet.launch.fleetfiles import fleet_toml, ready
 from tests.fleet.launch.tlsfleet import fleet_file, make_certs, tls_node
 
 HALL = REPO / "tests" / "robot_agent" / "maps" / "hall.toml"
@@ -123,38 +124,23 @@ def btfleet_out(*args: str) -> str:
 def test_a_fleet_over_mutual_tls_completes_its_tasks_through_the_generated_configuration(workdir, fleet):
     make_certs(workdir / "deploy" / "certs", ["world", "s1", "r1", "r2", "operator"])
     tls, local = f"tls/127.0.0.1:{free_port()}", f"tcp/127.0.0.1:{free_port()}"
-    config = "{cwd}/tls/{name}.json5"
-    path = workdir / "fleet.toml"
-    path.write_text(f'''name = "{fleet}"
-connect = ["{local}"]
-[env]
-BTFLEET_CONNECT = "{tls}"
-[process.router]
-command = "btfleet router --config tls/zenoh-router.json5 --listen {tls} --listen {local}"
-ready = {{ line = "router ready", timeout_s = 30 }}
-[process.world]
-command = "btfleet world --map {HALL} --lockstep --dt 0.1 --expect 3"
-after = ["router"]
-env = {{ BTFLEET_ZENOH_CONFIG = "{config.format(cwd=workdir, name="world")}" }}
-ready = {{ line = "world ready", timeout_s = 60 }}
-alive = "world/main"
-[process.s1]
-command = "btfleet station --id s1 --pose 1,4,0 --docks 2 --db s1.db"
-after = ["world"]
-env = {{ BTFLEET_ZENOH_CONFIG = "{config.format(cwd=workdir, name="s1")}" }}
-ready = {{ line = "station s1 ready", timeout_s = 60 }}
-alive = "station/s1"
-[process.r1]
-command = "btfleet robot --id r1 --spawn 5,2,0 --cid-db r1.cid.db"
-after = ["s1"]
-env = {{ BTFLEET_ZENOH_CONFIG = "{config.format(cwd=workdir, name="r1")}" }}
-alive = "robot/r1"
-[process.r2]
-command = "btfleet robot --id r2 --spawn 20,6,3.14 --cid-db r2.cid.db"
-after = ["s1"]
-env = {{ BTFLEET_ZENOH_CONFIG = "{config.format(cwd=workdir, name="r2")}" }}
-alive = "robot/r2"
-''')
+    # Every member shows its own certificate: its client configuration names it (``btfleet up --acl``).
+    members = {  # name: command, after, ready line (None: none), liveliness token
+        "world": (f"btfleet world --map {HALL} --lockstep --dt 0.1 --expect 3", "router", "world ready", "world/main"),
+        "s1": ("btfleet station --id s1 --pose 1,4,0 --docks 2 --db s1.db", "world", "station s1 ready", "station/s1"),
+        "r1": ("btfleet robot --id r1 --spawn 5,2,0 --cid-db r1.cid.db", "s1", None, "robot/r1"),
+        "r2": ("btfleet robot --id r2 --spawn 20,6,3.14 --cid-db r2.cid.db", "s1", None, "robot/r2"),
+    }
+    router = f"btfleet router --config tls/zenoh-router.json5 --listen {tls} --listen {local}"
+    processes = {"router": {"command": router, "ready": ready("router ready")}}
+    for name, (command, after, line, token) in members.items():
+        env = {"BTFLEET_ZENOH_CONFIG": str(workdir / "tls" / f"{name}.json5")}
+        processes[name] = {"command": command, "after": [after], "env": env, "alive": token}
+        if line:
+            processes[name]["ready"] = ready(line, timeout_s=60)
+    path = write_fleet(
+        workdir / "fleet.toml", fleet_toml(fleet, processes, env={"BTFLEET_CONNECT": tls}, connect=[local])
+    )
     up = btfleet("up", str(path), "--acl", "tls", cwd=workdir, timeout=180)
     assert up.returncode == 0, up.stdout + up.stderr
     operator = ["--fleet", fleet, "--connect", tls]
