@@ -28,6 +28,9 @@ def run(
     platform: Annotated[
         str | None, typer.Option("--platform", help="world, or ros2: robots drive through ROS 2 topics (free clock).")
     ] = None,
+    profile: Annotated[
+        str | None, typer.Option("--profile", help="default, or seed: chapter 3 as written (docs/profiles.md).")
+    ] = None,
     cid_arch: Annotated[str | None, typer.Option("--cid-arch", help="Robots' CID network: default or paper.")] = None,
     cid_from: Annotated[
         Path | None, typer.Option("--cid-from", help="Results of an earlier run: start each robot from its CID.")
@@ -69,6 +72,7 @@ def run(
             clock=clock,
             speed=speed,
             platform=platform,
+            profile=profile,
             cid_arch=cid_arch,
             cid_from=str(cid_from) if cid_from else None,
             sim_time_limit_s=sim_time_limit,

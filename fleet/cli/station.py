@@ -62,13 +62,18 @@ def station(
         float,
         typer.Option("--unmet-deadline", help="Fail a task no live robot can do after (sim s; 0: never)."),
     ] = _A.unmet_deadline_s,
+    profile: Annotated[
+        str,
+        typer.Option("--profile", envvar="BTFLEET_PROFILE", help="default, or seed: chapter 3 (docs/profiles.md)."),
+    ] = "default",
     robot_capacity: Annotated[
-        int,
-        typer.Option("--robot-capacity", help="Tasks a robot may hold: 1 under way + queued (1: one).", min=1, max=2),
-    ] = _A.robot_capacity,
+        int | None,
+        typer.Option("--robot-capacity", help="Tasks a robot may hold (1: one; 2: one queued).", min=1, max=2),
+    ] = None,
     joint: Annotated[
-        bool, typer.Option("--joint/--no-joint", help="Award rounds that close in the same step jointly.")
-    ] = _A.joint,
+        bool | None,
+        typer.Option("--joint/--no-joint", help="Award rounds that close in the same step jointly (profile: yes)."),
+    ] = None,
     sync: Annotated[str, typer.Option("--sync", help="SQLite synchronous mode: FULL or NORMAL.")] = "FULL",
     lease_ms: Annotated[int | None, typer.Option("--lease-ms", help="Zenoh transport lease (ms).")] = None,
     fleet: options.Fleet = "default",
@@ -79,6 +84,7 @@ def station(
     log_json: options.LogJson = False,
 ) -> None:
     """Run a station: task intake, auctions, charging docks and help calls, on a durable database."""
+    from protocol import profiles
     from protocol.datadir import station_db
     from protocol.keys import KeyGrammarError
     from protocol.transport import TransportError, check_certificate
@@ -90,6 +96,10 @@ def station(
 
     options.start_logging(f"station {id_}", log_level, log_json)
     where = _identity(id_, pose)
+    try:  # the profile's knobs, unless given
+        knobs = profiles.values(profile, "station")
+    except ValueError as exc:
+        _fail(f"--profile: {exc}", 2)
     auction = AuctionConfig(
         bid_window_s=bid_window,
         award_retry_s=award_retry,
@@ -100,8 +110,8 @@ def station(
         max_rounds=max_rounds,
         stuck_limit=stuck_limit,
         unmet_deadline_s=unmet_deadline,
-        robot_capacity=robot_capacity,
-        joint=joint,
+        robot_capacity=knobs["robot_capacity"] if robot_capacity is None else robot_capacity,
+        joint=knobs["joint"] if joint is None else joint,
     )
     problem = _timing_problem(auction) or _sync_problem(sync)
     if problem:

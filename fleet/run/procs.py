@@ -22,6 +22,7 @@ from fleet.launch.spec import ProcessSpec, Ready
 from fleet.launch.supervisor import Proc, Supervisor, log_tail
 from fleet.run import generate
 from fleet.run.scenario import Scenario
+from protocol import profiles
 from protocol.keys import WORLD_ID
 from world_server.params import WorldParams
 
@@ -138,7 +139,7 @@ class Commands:
             values = {
                 "id": r.id,
                 "cid_db": str(cid / f"{r.id}.db"),
-                "cid_arch": self.sc.cid_arch,
+                "cid_arch": self.sc.cid_arch or str(profiles.values(self.sc.profile, "robot")["cid_arch"]),
                 "capabilities": ["--capabilities", ",".join(r.capabilities)] if r.capabilities else [],
                 "start": _xyz(r.start),
                 "max_v": f"{r.max_v:g}",

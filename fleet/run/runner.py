@@ -43,6 +43,7 @@ from fleet.run.procs import STAGES, Commands, Crash, Processes, free_port, log_t
 from fleet.run.sampling import Sampler
 from fleet.run.scenario import Scenario, ScenarioError
 from fleet.run.submit import SubmitError, submit_all
+from protocol import profiles
 from protocol.lockstep import LAG_STEPS, Participant
 from protocol.transport import Node, TransportSettings
 
@@ -138,6 +139,7 @@ class Runner:
             "BTFLEET_CONNECT": self.endpoint,
             "BTFLEET_MODE": "client",
             "PYTHONUNBUFFERED": "1",
+            profiles.ENV: sc.profile,  # stations and robots take their knobs from it (docs/profiles.md)
         }
         self.env.pop("BTFLEET_LISTEN", None)
         self.commands = Commands(sc, self.fleet, self.endpoint, results_dir, self.aliases)

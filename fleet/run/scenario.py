@@ -162,7 +162,10 @@ class Scenario(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
     sim_time_limit_s: Positive = 3600.0
     #: Wall-clock limit of the whole run (s), a safety net.
     wall_time_limit_s: Positive = 1800.0
-    cid_arch: Literal["default", "paper"] = "default"
+    #: protocol/profiles.py: btfleet's behaviour (default) or chapter 3 as written (seed), for every process.
+    profile: Literal["default", "seed"] = "default"
+    #: None: the profile's (default: default, seed: paper).
+    cid_arch: Literal["default", "paper"] | None = None
     #: A previous run's results directory: each robot starts from its CID database there.
     cid_from: str | None = None
     #: Robots in the run: the [[robot]] tables first, then generated ones.
@@ -191,6 +194,7 @@ _HINTS = {
     "clock": "use lockstep or free",
     "platform": "use world or ros2",
     "cid_arch": "use default or paper",
+    "profile": "use default or seed",
     "pose": "[x, y] or [x, y, theta]",
     "start": "[x, y] or [x, y, theta] for robots, [x, y] for tasks",
     "goal": "[x, y]",

@@ -112,6 +112,7 @@ def summary(
     }
     return {
         "scenario": sc.name,
+        "profile": sc.profile,
         "map": sc.map if sc.map in BUILTIN_MAPS else Path(sc.map).name,
         "seed": sc.seed,
         "lockstep": sc.clock == "lockstep",
