@@ -76,6 +76,7 @@ def _submission(start, goal, requires, priority, subtasks, release):
     import msgspec
 
     from protocol.messages import Point, TaskSubmission
+    from protocol.messages.common import validation_reason
     from station.intake import IntakeError, parse_capabilities, parse_subtasks
 
     try:
@@ -91,7 +92,9 @@ def _submission(start, goal, requires, priority, subtasks, release):
         return msgspec.msgpack.decode(msgspec.msgpack.encode(sub), type=TaskSubmission)  # apply the schema's limits
     except IntakeError as exc:
         _fail(str(exc))
-    except (msgspec.ValidationError, ValueError) as exc:
+    except msgspec.ValidationError as exc:  # a NaN named as such, not as a broken limit
+        _fail(f"bad task: {validation_reason(exc, sub)}")
+    except ValueError as exc:
         _fail(f"bad task: {exc}")
 
 

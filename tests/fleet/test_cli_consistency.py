@@ -144,3 +144,18 @@ def test_a_scenario_takes_requires_like_the_option_and_names_a_nan():
             parse(doc, "s.toml")
     with pytest.raises(ScenarioError, match="speed: inf is not a number"):
         with_overrides(new, speed=math.inf)
+
+
+def test_tasks_submit_names_a_nan_or_an_infinity_wherever_it_is(tmp_path):
+    env = {"CWD": str(tmp_path)}
+    nowhere = f"tcp/127.0.0.1:{free_port()}"
+    cases = {
+        "--start nan,1: NaN is not a coordinate": ("--start", "nan,1", "--goal", "1,1"),
+        "--goal 1,-inf: -inf is not a coordinate": ("--start", "1,1", "--goal", "1,-inf"),
+        "NaN is not a number - at `$.release_time`": ("--start", "1,1", "--goal", "2,2", "--release", "nan"),
+        "inf is not a coordinate - at `$.body[0].x`": ("--start", "1,1", "--goal", "2,2", "--subtasks", "goto:inf,1"),
+    }
+    procs = {text: _start(("tasks", "submit", *args, "--connect", nowhere), env) for text, args in cases.items()}
+    for text, proc in procs.items():
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == 1 and err == f"error: bad task: {text}\n", err
