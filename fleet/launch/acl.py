@@ -108,6 +108,9 @@ def _grants(
 
 
 _WORLD = f"world/{keys.WORLD_ID}"
+_CLOCK = f"{_WORLD}/{keys.CLOCK.name}"
+#: Task statuses, stations' and robots': every station and robot follows both.
+_STATUSES = (_from("station", keys.TASK_STATUS), _from("robot", keys.TASK_STATUS))
 #: What each member role may do. What a role reads mirrors the subscriptions of its process
 #: (robot_agent.agent, station.server, world_server.server); the fleet test proves nothing is missing.
 ROLE_GRANTS: dict[str, list[Grant]] = {
@@ -122,13 +125,12 @@ ROLE_GRANTS: dict[str, list[Grant]] = {
     "station": _grants(
         "station",
         reads=(
-            f"{_WORLD}/{keys.CLOCK.name}",
+            _CLOCK,
             f"{_WORLD}/{keys.WORLD_EVENT.name}",
             *(_from("robot", t, to_me=True) for t in (keys.BID, keys.AWARD_ACK, keys.PROGRESS, keys.DOCK_REQUEST)),
             _from("robot", keys.HELP),
             _from("robot", keys.ROBOT_INFO),
-            _from("station", keys.TASK_STATUS),
-            _from("robot", keys.TASK_STATUS),
+            *_STATUSES,
             _from("robot", keys.ANNOUNCE),
         ),
         asks=(keys.MAP,),
@@ -137,15 +139,14 @@ ROLE_GRANTS: dict[str, list[Grant]] = {
     "robot": _grants(
         "robot",
         reads=(
-            f"{_WORLD}/{keys.CLOCK.name}",
+            _CLOCK,
             f"{_WORLD}/{keys.ROBOT_STATE.name}/{{id}}",
             _from("station", keys.ANNOUNCE),
             _from("robot", keys.ANNOUNCE),
             _from("station", keys.AWARD, to_me=True),
             *(_from("robot", t, to_me=True) for t in (keys.AWARD, keys.BID, keys.AWARD_ACK)),
             *(_from("robot", t, to_me=True) for t in (keys.TRANSFER, keys.TRANSFER_ACK)),
-            _from("station", keys.TASK_STATUS),
-            _from("robot", keys.TASK_STATUS),
+            *_STATUSES,
             _from("station", keys.DOCK, to_me=True),
             _from("station", keys.STATION_INFO),
             _from("robot", keys.INTENT),  # neighbours' pose, velocity and path, for reciprocal avoidance
