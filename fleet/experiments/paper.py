@@ -183,72 +183,45 @@ def _allocation(cfg: Config, results, load_map) -> list[dict]:
             layout = json.loads((base.spec.results / "layout.json").read_text())
             inst = baselines.build_instance(planner, layout)
             opt = baselines.optimal(inst, cfg.vrp_time_limit_s)
-            best_d, best_m = opt[0], opt[1]
+            best = (nr, nt, opt[0], opt[1], v_eff)
             plans = [*opt, baselines.greedy(inst)]
             for conf, label in (
                 ("paper", "(c) paper synthetic"),
                 ("synthetic", "default synthetic"),
                 ("learned", "(d) default learned"),
             ):
-                r = by[(conf, nr, nt)]
-                lay = json.loads((r.spec.results / "layout.json").read_text())
-                if lay["tasks"] != layout["tasks"] or [x["start"] for x in lay["robots"]] != [
-                    x["start"] for x in layout["robots"]
-                ]:
-                    raise RuntimeError(f"{r.spec.label}: its layout differs from the synthetic run's")
-                routes = baselines.fleet_routes(inst, r.summary, tables.task_index(r.spec.results))
-                p = baselines.scored(inst, label, routes)
-                done_all = r.summary["tasks"]["completed"] == r.summary["tasks"]["total"]
-                plans.append(
-                    p
-                    if done_all
-                    else baselines.Plan(
-                        p.method,
-                        p.routes,
-                        math.nan,
-                        math.nan,
-                        note=f"incomplete: {r.summary['tasks']['completed']}/{r.summary['tasks']['total']} tasks",
-                    )
-                )
-                rows.append(
-                    _row(
-                        nr,
-                        nt,
-                        label + " measured",
-                        r.summary["distance_m"]["total"],
-                        r.summary.get("makespan_s") or math.nan,
-                        best_d,
-                        best_m,
-                        v_eff,
-                        measured=True,
-                        completed=r.summary["tasks"]["completed"],
-                        total=r.summary["tasks"]["total"],
-                        transferred=r.summary["tasks"]["transferred"],
-                    )
-                )
-            for p in plans:
-                name = {
-                    "optimal": "(a) optimal",
-                    "optimal-makespan": "(a) optimal makespan",
-                    "greedy": "(b) greedy",
-                }.get(p.method, p.method)
-                rows.append(
-                    _row(
-                        nr,
-                        nt,
-                        name,
-                        p.distance_m,
-                        p.makespan_m / v_eff,
-                        best_d,
-                        best_m,
-                        v_eff,
-                        routes=p.routes,
-                        note=p.note,
-                        bound_d=p.bound_distance_m,
-                        bound_m=p.bound_makespan_m / v_eff,
-                    )
-                )
+                plan, row = _measured(by[(conf, nr, nt)], label, inst, layout, best)
+                plans.append(plan)
+                rows.append(row)
+            rows += [_modelled(p, best) for p in plans]
     return rows
+
+
+def _measured(r, label: str, inst, layout: dict, best: tuple):
+    """The plan a run's fleet drove (path model) and the row of what it measured."""
+    lay = json.loads((r.spec.results / "layout.json").read_text())
+    starts = [[x["start"] for x in ly["robots"]] for ly in (lay, layout)]
+    if lay["tasks"] != layout["tasks"] or starts[0] != starts[1]:
+        raise RuntimeError(f"{r.spec.label}: its layout differs from the synthetic run's")
+    routes = baselines.fleet_routes(inst, r.summary, tables.task_index(r.spec.results))
+    p = baselines.scored(inst, label, routes)
+    tasks = r.summary["tasks"]
+    if tasks["completed"] != tasks["total"]:
+        note = f"incomplete: {tasks['completed']}/{tasks['total']} tasks"
+        p = baselines.Plan(p.method, p.routes, math.nan, math.nan, note=note)
+    makespan = r.summary.get("makespan_s") or math.nan
+    row = _row(*best[:2], label + " measured", r.summary["distance_m"]["total"], makespan, *best[2:], measured=True,
+               completed=tasks["completed"], total=tasks["total"], transferred=tasks["transferred"])  # fmt: skip
+    return p, row
+
+
+def _modelled(p, best: tuple) -> dict:
+    """The row of one plan under the path model (optimal, greedy, or what a run drove)."""
+    name = {"optimal": "(a) optimal", "optimal-makespan": "(a) optimal makespan", "greedy": "(b) greedy"}
+    v_eff = best[4]
+    bounds = {"bound_d": p.bound_distance_m, "bound_m": p.bound_makespan_m / v_eff}
+    return _row(*best[:2], name.get(p.method, p.method), p.distance_m, p.makespan_m / v_eff, *best[2:],
+                routes=p.routes, note=p.note, **bounds)  # fmt: skip
 
 
 def _row(
