@@ -14,9 +14,10 @@ import math
 import numpy as np
 
 from protocol.messages import OccupancyGrid, Point, Pose
+from protocol.messages.station import DOCK_APPROACH_M
 
-#: No robot drives within this of a dock it does not hold (``DockReservation.approach_m``).
-APPROACH_M = 1.0
+#: No robot drives within this of a dock it does not hold (the protocol's, which robots read too).
+APPROACH_M = DOCK_APPROACH_M
 #: Metres between neighbouring spots: room for a robot to leave its spot between two standing ones.
 SPACING_M = 1.2
 #: A robot (0.25 m) and its clearance from walls fit around a spot.

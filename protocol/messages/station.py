@@ -9,6 +9,10 @@ import msgspec
 
 from .common import Count, Id, Message, Point, Pose, SimTime
 
+#: No robot drives within this of a dock it does not hold (``DockReservation.approach_m``): stations lay their
+#: waiting spots out of it, robots plan around it.
+DOCK_APPROACH_M = 1.0
+
 
 class StationInfo(Message, kw_only=True):
     """A station's pose and free docks, published periodically and on change."""
