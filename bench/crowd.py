@@ -3,6 +3,7 @@
 Scenarios (``--scenarios``, comma-separated):
 
 - ``fifty``: 50 robots, 5 stations, one task each, on ``paper`` (35 of them start packed round station s1);
+- ``ten``: 10 robots, 2 stations, 3 tasks each (30), on ``paper`` (``btfleet run --robots 10 --tasks-per-robot 3``);
 - ``doorway``: 20 robots start in the left room of a 24 m x 12 m hall and have a task each through the one
   1.2 m doorway into the right room;
 - ``corridor``: 10 robots, 5 at each end of a 16 m corridor 2 m wide, swap sides;
@@ -16,7 +17,7 @@ the help calls. ``--peer REV`` runs every scenario a second time from the tree o
 this tree's makespan over the peer's. ``--smoke``: the corridor with 2 robots for 60 simulated seconds (a
 check that it runs, seconds). Usage:
 
-    python bench/crowd.py [--scenarios fifty,doorway,corridor,warehouse] [--seeds 1] [--peer REV] [--keep DIR]
+    python bench/crowd.py [--scenarios fifty,ten,doorway,corridor,warehouse] [--seeds 1] [--peer REV] [--keep DIR]
         [--smoke]
 
 The last line is JSON.
@@ -77,6 +78,8 @@ def scenario(name: str, seed: int, smoke: bool) -> tuple[str | None, str]:
     """(map TOML or None, scenario TOML) of a named scenario."""
     if name == "fifty":
         return None, f'map = "paper"\nseed = {seed}\nrobots = 50\nstations = 5\ntasks_per_robot = 1\n'
+    if name == "ten":
+        return None, f'map = "paper"\nseed = {seed}\nrobots = 10\nstations = 2\ntasks_per_robot = 3\n'
     if name == "doorway":
         m, s = _doorway()
     elif name == "corridor":
@@ -84,7 +87,7 @@ def scenario(name: str, seed: int, smoke: bool) -> tuple[str | None, str]:
     elif name == "warehouse":
         return None, f'map = "{WAREHOUSE}"\nseed = {seed}\nrobots = 10\nstations = 2\ntasks_per_robot = 1\n'
     else:
-        raise SystemExit(f"crowd.py: unknown scenario {name!r} (fifty, doorway, corridor, warehouse)")
+        raise SystemExit(f"crowd.py: unknown scenario {name!r} (fifty, ten, doorway, corridor, warehouse)")
     return m, f"seed = {seed}\n{s}"
 
 

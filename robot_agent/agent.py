@@ -33,6 +33,7 @@ from protocol.transport import Envelope, LivelinessChange, Node, TransportSettin
 from robot_agent.config import RobotConfig
 
 from . import leaves, memory, trees
+from .approach import approaches
 from .bidder import Bidder
 from .bt import Blackboard
 from .bt.builder import load_tree
@@ -52,6 +53,7 @@ from .recharge import Recharger
 from .robot_cid import RobotCID
 from .skills import Skills
 from .transfer import Transfer
+from .yielding import Ground, StandAside
 
 log = logging.getLogger("btfleet.robot")
 
@@ -161,6 +163,10 @@ class RobotAgent:
         self.intent = IntentSender(node, self.id, cfg.radius)
         self.driver.crowd = self._crowd
         self.steering = Steering(self.driver, f)
+        free, straight = (lambda p: self.planner.is_free(p, dynamic=False),
+                          lambda a, b: self.planner.path_clear([a, b], dynamic=False))  # fmt: skip
+        self.aside = StandAside(self.limits, Ground(free, straight))
+        self.steering.held = self.aside.holds
         self.blackboard = Blackboard()
         self.checks = Checks(f, cfg, cid, self.driver, self.blackboard)
         keep_alive = self.participant.keep_alive
@@ -295,9 +301,10 @@ class RobotAgent:
         if s.recharger.active and s.recharger.last_tick != f.tick_no:
             s.recharger.cancel()
         s.executor.timers()
+        self._step_aside()
         self.cmd_last = self._clamped(self.steering.cmd)
         self.platform.send_velocity(*self.cmd_last)
-        queued = s.recharger.phase == "queued"
+        queued = s.recharger.phase == "queued" or self.aside.active
         rank = WAITING_PRIORITY if queued else self._priority()
         self.intent.send(f.now, self.platform.pose(), *self.cmd_last, self.driver.waypoints, rank,
                          queued or self.driver.giving_way)  # fmt: skip
@@ -309,6 +316,21 @@ class RobotAgent:
             self._bids_trimmed = s.bidder.bids_sent
             memory.trim()  # planning and bidding leave freed arrays in the heap
         self._step_done(c)
+
+    def _step_aside(self) -> None:
+        """A robot standing in a neighbour's announced way steps aside (``yielding``): standing means the tree
+        commands nothing this step, drives nowhere, and the robot is neither docked nor calling for help."""
+        f, d = self.facts, self.driver
+        st = f.body.state
+        if st is None:
+            return
+        standing = (self.steering.cmd == (0.0, 0.0) and not (d.stepped_at == f.now and d.underway)
+                    and not f.body.docked() and self.skills.help.reason is None)  # fmt: skip
+        near, busy = self._crowd(st.pose, f.now), self._priority() >= 0
+        cmd = self.aside.step(f.now, st.pose, (st.velocity.v, st.velocity.w), st.scan, near, standing=standing,
+                              busy=busy, keep_out=approaches(f.map_stations))  # fmt: skip
+        if cmd is not None:
+            self.steering.cmd = cmd
 
     def _priority(self) -> int:
         """Right of way (``neighbours``): the task's priority, or below every task without one."""

@@ -22,6 +22,7 @@ import numpy as np
 
 from protocol.messages import Pose, RangeScan
 
+from .approach import approaches
 from .context import RobotContext
 from .motion import MotionLimits, PathFollower
 from .planning.planner import scan_hits
@@ -182,7 +183,8 @@ class Driver:
         """Points filling the keep-out discs, for the planner's blocks (which have one radius)."""
         out = []
         for x, y, r in self.keep_out:
-            for rr in np.arange(0.0, max(r - 0.6, 0.0) + 1e-9, 0.3):  # blocked 0.6 m round each point
+            edge = max(r - 0.45, 0.0)  # blocked 0.6 m round each point: the outer ring reaches past r, for the follower
+            for rr in np.unique(np.append(np.arange(0.0, edge, 0.3), edge)):
                 n = max(1, int(2 * math.pi * rr / 0.3))
                 a = np.arange(n) * (2 * math.pi / n)
                 out.append(np.column_stack((x + rr * np.cos(a), y + rr * np.sin(a))))
@@ -261,11 +263,17 @@ class Steering:
         self.driver = driver
         self.ctx = ctx
         self.cmd: tuple[float, float] = (0.0, 0.0)
+        #: Whether a drive to a goal waits: the robot stepped aside from there for a neighbour (``yielding``).
+        self.held: Callable[[Point], bool] = lambda goal: False
 
-    def toward(self, goal: Point, tolerance: float | None = None, keep_out: KeepOut = ()) -> DriveStep:
-        """Drive to ``goal`` for one step (planning first when it is new), around the ``keep_out`` discs;
-        the command becomes ``cmd``."""
-        self.driver.go(goal, tolerance, keep_out)
+    def toward(self, goal: Point, tolerance: float | None = None, keep_out: KeepOut | None = None) -> DriveStep:
+        """Drive to ``goal`` for one step (planning first when it is new), around the ``keep_out`` discs
+        (None: the docks' approach of every station it does not drive to, ``approach``); the command
+        becomes ``cmd``."""
+        if self.held(goal):
+            self.cmd = (0.0, 0.0)
+            return DriveStep()
+        self.driver.go(goal, tolerance, approaches(self.ctx.map_stations, goal) if keep_out is None else keep_out)
         st = self.ctx.body.state
         step = self.driver.step(st.pose, (st.velocity.v, st.velocity.w), st.scan, self.ctx.now, self.ctx.dt)
         self.cmd = (step.v, step.w)
