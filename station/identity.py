@@ -17,7 +17,7 @@ import time
 from protocol.transport import Node
 
 #: Wall seconds a station waits for another process's token to go before it refuses to start.
-SETTLE_S = 2.0
+SETTLE_S = 1.0
 
 
 class IdTaken(RuntimeError):

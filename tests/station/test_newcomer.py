@@ -2,8 +2,8 @@
 command line, robots stood in by bidders over real Zenoh.
 
 A goal a robot cannot stop at is refused at intake; a task robots keep getting stuck on ends; a task nobody
-can do is warned about, shows the robots' CANNOT answers and fails after its deadline; ``tasks show`` is a
-human view; a second station with a live id is refused.
+can do is warned about, shows the robots' CANNOT answers and fails after its deadline, and ``tasks show`` is
+a human view of the one done beside it; a second station with a live id is refused.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from protocol import keys
 from protocol.keys import WORLD_ID
 from protocol.messages import HelpCall, HelpReason, Pose, TaskState
 from protocol.transport import Envelope
+from station.intake import parse_subtasks
 from tests.conftest import btfleet_cmd, read_line_with
 from tests.station.helpers import ClockPublisher, records, story, submission, submit, wait_until
 from tests.station.peers.bidder import Bidder
@@ -145,7 +146,8 @@ def test_a_task_nobody_can_do_is_warned_about_shows_why_and_fails_at_its_deadlin
     listed = rig.cli("tasks", "list").stdout
     row = next(line for line in listed.splitlines() if line.startswith(task))
     assert "r1 CANNOT: unmet requirements: warp_drive" in row and "failed" not in row, listed
-    lift = submit(rig.client, "s1", submission(requirements=["lift"]))
+    body = parse_subtasks("goto:0,0;wait:1;goto:5,5")
+    lift = submit(rig.client, "s1", submission(requirements=["lift"], body=body))
     assert lift.ok and lift.warning == "", "no warning for what a live robot can do"
     warp = ("s1-0001", task)
     failed = wait_until(lambda: (r := records(rig.client)) and all(r[t].state == TaskState.FAILED for t in warp) and r,
@@ -157,31 +159,24 @@ def test_a_task_nobody_can_do_is_warned_about_shows_why_and_fails_at_its_deadlin
                       "the lift task done by r1")  # fmt: skip
     assert [t for t, r in done.items() if r.state == TaskState.FAILED] == [t for t in done if t != lift.task_id]
 
-    shown = rig.cli("tasks", "show", task)
+    shown = rig.cli("tasks", "show", lift.task_id)  # the human view
     assert shown.returncode == 0, shown.stderr
     head, *rest = shown.stdout.splitlines()
-    assert head.startswith(f"task {task} of station s1: failed, round ")
-    assert "requires warp_drive" in shown.stdout and "why: no live robot has warp_drive" in shown.stdout
-    assert "[ ] 1. goto (0, 0)" in shown.stdout and "[ ] 2. goto (5, 5)" in shown.stdout
-    history = rest[rest.index(next(x for x in rest if x.startswith("history"))) + 2 :]
-    assert [h.split()[2] for h in history][:2] == ["queued", "auctioning"] and history[-1].split()[2] == "failed"
-    raw = json.loads(rig.cli("tasks", "show", task, "--json").stdout)
+    assert head.startswith(f"task {lift.task_id} of station s1: completed, round 1, holder r1, 100% done"), head
+    assert "from (0, 0) to (5, 5), priority 0, requires lift" in rest[0]
+    subs = [x.strip() for x in rest[rest.index("sub-tasks:") + 1 : rest.index("history:")]]
+    assert subs == [
+        "[x] 1. goto (0, 0) tolerance_m=0.3",
+        "[x] 2. wait duration_s=1",
+        "[x] 3. goto (5, 5) tolerance_m=0.3",
+    ]
+    history = rest[rest.index("history:") + 2 :]
+    states = [h.split()[2] for h in history]
+    assert states[:2] == ["queued", "auctioning"] and "assigned" in states and states[-1] == "completed", rest
+    assert any(h.split()[1:4] == ["1", "assigned", "r1"] and "accepted round 1" in h for h in history), history
+    raw = json.loads(rig.cli("tasks", "show", task, "--json").stdout)  # the station's record
     assert raw["state"] == "failed" and raw["task"]["header"]["requirements"] == ["warp_drive"]
-    assert [e[1] for e in raw["history"]][-1] == "failed", "--json keeps the raw record, history included"
-
-
-def test_tasks_show_marks_the_done_sub_tasks_and_the_holders_rounds(rig):
-    rig.station()
-    rig.bidder("r1", 1.0, step_s=0.2)
-    body = "goto:1,1;wait:1;goto:2,2"
-    task = rig.cli("tasks", "submit", "--start", "1,1", "--goal", "2,2", "--subtasks", body).stdout.strip()
-    wait_until(lambda: records(rig.client)[task].state == TaskState.COMPLETED, 15, "the task done")
-    shown = rig.cli("tasks", "show", task).stdout
-    assert "completed, round 1, holder r1, 100% done" in shown, shown
-    assert "[x] 1. goto (1, 1)" in shown and "[x] 2. wait duration_s=1" in shown and "[x] 3. goto (2, 2)" in shown
-    states = [line.split()[2] for line in shown.splitlines()[shown.splitlines().index("history:") + 2 :]]
-    assert states[0] == "queued" and "assigned" in states and states[-1] == "completed", shown
-    assert any(" r1 " in line and "accepted round 1" in line for line in shown.splitlines()), shown
+    assert [e[1] for e in raw["history"]][-1] == "failed" and raw["answers"].startswith("r1 CANNOT")
 
 
 def test_a_second_station_with_a_live_id_is_refused_and_creates_nothing(rig, tmp_path, fleet):
