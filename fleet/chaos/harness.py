@@ -124,16 +124,22 @@ def run_once(sc, results_dir: Path, plan: FaultPlan, on_line=None) -> dict[str, 
     run = Runner(sc, results_dir, on_line=on_line, hooks=chaos, env=plan.env(sc.seed))
     code = run.run()
     invariants = check(run, chaos) if run.layout is not None else [Invariant("run set up", False, run.ended)]
+    return result_of(sc, str(plan), run, code, chaos, invariants, results_dir)
+
+
+def result_of(sc, faults: str, run, code: int, chaos, invariants: list[Invariant], results_dir: Path, **extra) -> dict:
+    """The figures of one chaos run, with ``extra`` (what a kind of run knows besides), written to ``chaos.json``."""
     summary = getattr(run, "exit_summary", {}) or {}
     result = {
         "seed": sc.seed,
-        "faults": str(plan),
+        "faults": faults,
         "ended": run.ended,
         "exit_code": code,
         "tasks": summary.get("tasks", {}),
         "sim_time_s": summary.get("sim_time_s"),
         "wall_s": summary.get("wall_s"),
         "injected": chaos.injected,
+        **extra,
         "invariants": [{"name": i.name, "held": i.held, "detail": i.detail} for i in invariants],
         "held": all(i.held for i in invariants),
         "report": report(invariants),

@@ -23,7 +23,6 @@ Link faults (simulated seconds, read from the world's clock as the other chaos f
 
 from __future__ import annotations
 
-import json
 import math
 import re
 import subprocess
@@ -337,27 +336,10 @@ def run_hosts(sc, results_dir: Path, spec: str, hosts: HostsPlan, on_line=None) 
         # lease (and checks the robot's own word that it held), so it replaces that one.
         base = [i for i in harness.check(run, chaos) if i.name != "no two robots hold the same task"]
         invariants = base + partition_checks.check(run, chaos)
-    summary = getattr(run, "exit_summary", {}) or {}
     links_text = [str(f) for f in links] + ([str(plan)] if str(plan) != "none" else [])
-    result = {
-        "seed": sc.seed,
-        "hosts": hosts.hosts,
-        "tls": hosts.tls,
-        "faults": "; ".join(links_text) or "none",
-        "placement": placement,
-        "robots_found_in": chaos.seen_in,
-        "ended": run.ended,
-        "exit_code": code,
-        "tasks": summary.get("tasks", {}),
-        "sim_time_s": summary.get("sim_time_s"),
-        "wall_s": summary.get("wall_s"),
-        "injected": chaos.injected,
-        "outages": [{"host": h, "from": round(a, 3), "to": round(b, 3)} for h, a, b in chaos.outages],
-        "convergence": partition_checks.convergence(run, chaos),
-        "invariants": [{"name": i.name, "held": i.held, "detail": i.detail} for i in invariants],
-        "held": all(i.held for i in invariants),
-        "report": harness.report(invariants),
-        "namespaces_left": topo.exists(),
-    }
-    (results_dir / "chaos.json").write_text(json.dumps(result, indent=2) + "\n")
-    return result
+    return harness.result_of(
+        sc, "; ".join(links_text) or "none", run, code, chaos, invariants, results_dir,
+        hosts=hosts.hosts, tls=hosts.tls, placement=placement, robots_found_in=chaos.seen_in,
+        outages=[{"host": h, "from": round(a, 3), "to": round(b, 3)} for h, a, b in chaos.outages],
+        convergence=partition_checks.convergence(run, chaos), namespaces_left=topo.exists(),
+    )  # fmt: skip
