@@ -12,6 +12,7 @@ import pytest
 
 from protocol.transport import TransportSettings, open_session
 from tests.conftest import REPO
+from tests.factories import closing
 
 
 class Proc:
@@ -65,16 +66,11 @@ class Proc:
 @pytest.fixture
 def procs(tmp_path):
     """Start processes logging to ``tmp_path``; every one is stopped at the end."""
-    made: list[Proc] = []
 
     def start(cmd: list[str], name: str, env: dict | None = None) -> Proc:
-        proc = Proc(cmd, tmp_path / name, env)
-        made.append(proc)
-        return proc
+        return Proc(cmd, tmp_path / name, env)
 
-    yield start
-    for proc in made:
-        proc.stop()
+    yield from closing(start, Proc.stop)
 
 
 @pytest.fixture

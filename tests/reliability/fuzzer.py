@@ -18,9 +18,10 @@ from dataclasses import dataclass
 
 import zenoh
 
-from protocol.codec import ProtocolError, decode
+from protocol.codec import ProtocolError, decode, encode
 from protocol.keys import TOPICS, WORLD_ID, Keys, Topic
 from protocol.messages import ErrorReply
+from tests.reliability.payloads import valid_messages
 
 #: The speaker id the fuzzer claims on keys of robots, stations and clients.
 SPEAKER = "fz1"
@@ -189,3 +190,36 @@ def per_key(default: int, long_run: int = 10_000) -> int:
     if not value or value == "0":
         return default
     return long_run if value.lower() in ("1", "true", "yes") else int(value)
+
+
+#: Inputs per key: 300 in CI, more in a long run (``BTFLEET_FUZZ_LONG``).
+PER_KEY = per_key(300)
+#: The inputs go in this many parts; VmRSS after the first half of them must hardly grow by the end.
+PARTS = 2 if PER_KEY <= 1000 else 4
+
+
+def in_parts(fuzz: Fuzzer, corpus: dict[Target, list[bytes]], pid: int, rss: list[int]):
+    """Send every key's payloads in ``PARTS`` parts (part k of every key before part k + 1 of any), yielding
+    (target, batch size) after each batch is sent; the VmRSS of ``pid`` after each part goes to ``rss``."""
+    for part in range(PARTS):
+        for target, payloads in corpus.items():
+            batch = payloads[part::PARTS]
+            problems = fuzz.send(target, batch)
+            assert not problems, problems[:5]
+            yield target, len(batch)
+        rss.append(rss_kb(pid))
+
+
+def assert_settled(rss: list[int], slack_kb: int, who: str) -> None:
+    """The memory of the fuzzed process stopped growing after the first half of the inputs."""
+    assert rss[-1] - rss[PARTS // 2 - 1] < slack_kb, f"{who} RSS grew {rss} KiB: it kept growing after the first half"
+
+
+def send_valid(fuzz: Fuzzer, targets: list[Target], skip=()) -> None:
+    """Valid messages with random contents (absurd but in-range values) on every target whose topic is not
+    in ``skip``: they must not break a handler."""
+    for i, t in enumerate(targets):
+        if t.topic not in skip:
+            fuzz.send(
+                t, [encode(m) for m in valid_messages(t.topic.type, extra(PER_KEY), seed=i)], expect_refusal=False
+            )

@@ -13,18 +13,15 @@ from __future__ import annotations
 import pytest
 
 from protocol import keys
-from protocol.codec import encode
 from protocol.keys import Keys
 from protocol.messages import AuctionAnnouncement, Bid, BtTree, BtTreeRequest, Point, RobotInfo, TaskHeader
 from robot_agent.dispatch import SPEAKER_FIELD as _SPEAKER_FIELD
 from tests.conftest import btfleet_cmd, wait_for
-from tests.reliability.fuzzer import SPEAKER, Fuzzer, discover, extra, per_key, rss_kb
-from tests.reliability.payloads import bad_payloads, impostors, valid_messages
+from tests.reliability.fuzzer import PER_KEY as N
+from tests.reliability.fuzzer import SPEAKER, Fuzzer, assert_settled, discover, extra, in_parts, send_valid
+from tests.reliability.payloads import bad_payloads, impostors
 from tests.world_server.conftest import ARENA
 
-N = per_key(300)
-#: The inputs go in this many parts; VmRSS after the first half of them must hardly grow by the end.
-PARTS = 2 if N <= 1000 else 4
 RSS_SLACK_KB = 10_000 if N <= 1000 else 16_000
 EXPECTED = {
     "world/clock", "world/state", "station/announce", "robot/announce", "station/award", "robot/award",
@@ -89,21 +86,14 @@ def test_robot_refuses_every_bad_input_and_keeps_working(procs, router_endpoint,
             bad += [p for _, p in impostors(t.topic.type, field, SPEAKER, extra(N), seed=i)]
         corpus[t] = bad
     expected, rss = base, []
-    for part in range(PARTS):
-        for t, bad in corpus.items():
-            batch = bad[part::PARTS]
-            problems = fuzz.send(t, batch)
-            assert not problems, problems[:5]
-            if t.name in EXPECTED:  # the others only the world reads
-                expected += len(batch)
-            watch.wait(expected, f"the robot to reject {len(batch)} bad inputs on {t.name}")
-            assert robot.alive(), robot.stderr()[-3000:]
-        rss.append(rss_kb(robot.pid))
+    for t, n in in_parts(fuzz, corpus, robot.pid, rss):
+        if t.name in EXPECTED:  # the others only the world reads
+            expected += n
+        watch.wait(expected, f"the robot to reject {n} bad inputs on {t.name}")
+        assert robot.alive(), robot.stderr()[-3000:]
     reasons = watch.info.rejected
     assert any(k.endswith(": ProtocolError") for k in reasons) and reasons.get("award: speaker mismatch")
-    assert rss[-1] - rss[PARTS // 2 - 1] < RSS_SLACK_KB, (
-        f"robot RSS grew {rss} KiB: it kept growing after the first half"
-    )
+    assert_settled(rss, RSS_SLACK_KB, "robot")
 
     # Still working: it bids on a real announcement and serves its tree.
     station = make_node("station", "s9")
@@ -122,9 +112,7 @@ def test_robot_refuses_every_bad_input_and_keeps_working(procs, router_endpoint,
     assert watch.rejected() == expected, "a valid input was rejected"
 
     # Valid messages with random contents must not break a handler (the robot counts such errors too).
-    for i, t in enumerate(targets):
-        if t.topic not in (keys.CLOCK, keys.ROBOT_STATE):  # those only move its time or its pose
-            fuzz.send(t, [encode(m) for m in valid_messages(t.topic.type, extra(N), seed=i)], expect_refusal=False)
+    send_valid(fuzz, targets, skip=(keys.CLOCK, keys.ROBOT_STATE))  # those only move its time or its pose
     wait_for(lambda: watch.poll() or robot.alive(), timeout=5, what="the robot to settle")
     assert robot.alive(), robot.stderr()[-3000:]
     errors = [line for line in robot.stderr().splitlines() if "dropped a message on" in line]

@@ -17,12 +17,10 @@ from protocol.keys import Keys
 from protocol.messages import Clock, DockAction, DockRequest, Point, StationInfo, TaskList, TaskQuery, TaskSubmission
 from station.refusals import SENDER_FIELD
 from tests.conftest import btfleet_cmd, wait_for
-from tests.reliability.fuzzer import SPEAKER, Fuzzer, discover, extra, per_key, rss_kb
-from tests.reliability.payloads import bad_payloads, impostors, valid_messages
+from tests.reliability.fuzzer import PER_KEY as N
+from tests.reliability.fuzzer import SPEAKER, Fuzzer, assert_settled, discover, extra, in_parts, send_valid
+from tests.reliability.payloads import bad_payloads, impostors
 
-N = per_key(300)
-#: The inputs go in this many parts; VmRSS after the first half of them must hardly grow by the end.
-PARTS = 2 if N <= 1000 else 4
 RSS_SLACK_KB = 8_000 if N <= 1000 else 12_000
 EXPECTED = {
     "robot/bid", "robot/ack", "robot/help", "robot/progress", "robot/info", "robot/dock_request",
@@ -92,26 +90,17 @@ def test_station_refuses_every_bad_input_and_keeps_serving(
             bad += [p for _, p in _other_station_docks(N // 10)]
         corpus[t] = bad
     expected, rss = 0, []
-    for part in range(PARTS):
-        for t, bad in corpus.items():
-            batch = bad[part::PARTS]
-            problems = fuzz.send(t, batch)
-            assert not problems, problems[:5]
-            expected += len(batch)
-            watch.wait(expected, f"the station to reject {len(batch)} bad inputs on {t.name}")
-            assert station.alive(), station.stderr()[-3000:]
-        rss.append(rss_kb(station.pid))
+    for t, n in in_parts(fuzz, corpus, station.pid, rss):
+        expected += n
+        watch.wait(expected, f"the station to reject {n} bad inputs on {t.name}")
+        assert station.alive(), station.stderr()[-3000:]
     reasons = watch.info.rejected
     assert any(k.endswith(": ProtocolError") for k in reasons) and reasons.get("bid: impersonation")
     assert reasons.get("dock_request: wrong station")
-    assert rss[-1] - rss[PARTS // 2 - 1] < RSS_SLACK_KB, (
-        f"station RSS grew {rss} KiB: it kept growing after the first half"
-    )
+    assert_settled(rss, RSS_SLACK_KB, "station")
 
     # Valid messages with random contents (absurd but in-range values) must not break a handler either.
-    for i, t in enumerate(targets):
-        if t.topic is not keys.CLOCK:  # a random clock would only move the station's time
-            fuzz.send(t, [encode(m) for m in valid_messages(t.topic.type, extra(N), seed=i)], expect_refusal=False)
+    send_valid(fuzz, targets, skip=(keys.CLOCK,))  # a random clock would only move the station's time
     watch.tick()
     wait_for(lambda: watch.poll() and watch.info.t == watch.t, timeout=10, what="a StationInfo after valid inputs")
     assert station.alive(), station.stderr()[-3000:]
@@ -134,7 +123,5 @@ def test_station_refuses_every_bad_input_and_keeps_serving(
 
 
 def _other_station_docks(n: int):
-    from protocol.codec import encode
-
     return [("wrong_station", encode(DockRequest(robot=SPEAKER, station=f"s{i + 2}", action=DockAction.RESERVE)))
             for i in range(n)]  # fmt: skip

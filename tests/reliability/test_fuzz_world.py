@@ -15,18 +15,15 @@ import time
 import pytest
 
 from protocol import keys
-from protocol.codec import encode
 from protocol.keys import Keys
 from protocol.messages import OccupancyGrid, VelocityCommand, WorldEventKind
 from tests.conftest import btfleet_cmd, wait_for
-from tests.reliability.fuzzer import SPEAKER, Fuzzer, discover, extra, per_key, rss_kb
-from tests.reliability.payloads import bad_payloads, impostors, valid_messages
+from tests.reliability.fuzzer import PER_KEY as N
+from tests.reliability.fuzzer import SPEAKER, Fuzzer, assert_settled, discover, extra, in_parts, send_valid
+from tests.reliability.payloads import bad_payloads, impostors
 from tests.world_server.client import WorldClient
 from tests.world_server.conftest import ARENA
 
-N = per_key(300)
-#: The inputs go in this many parts; VmRSS after the first half of them must hardly grow by the end.
-PARTS = 2 if N <= 1000 else 4
 #: The world reads its queryables' requests, velocity commands and every StepDone; the rest of what its
 #: one ``robot/*/*`` subscriber matches it drops unread.
 READ_TOPICS = (keys.CMD_VEL, keys.STEP_DONE)
@@ -92,27 +89,19 @@ def test_world_refuses_every_bad_input_and_keeps_serving(procs, router_endpoint,
             bad += [p for _, p in impostors(VelocityCommand, "robot", SPEAKER, extra(N), seed=i)]
         corpus[t] = bad
     expected, rss = 0, []
-    for part in range(PARTS):
-        for t, bad in corpus.items():
-            batch = bad[part::PARTS]
-            problems = fuzz.send(t, batch)
-            assert not problems, problems[:5]
-            if t.name in read:
-                expected += len(batch)
-                rejections.wait(expected, f"the world to reject {len(batch)} bad inputs on {t.name}", N <= 1000)
-            assert world.alive(), world.stderr()[-3000:]
-        rss.append(rss_kb(world.pid))
+    for t, n in in_parts(fuzz, corpus, world.pid, rss):
+        if t.name in read:
+            expected += n
+            rejections.wait(expected, f"the world to reject {n} bad inputs on {t.name}", N <= 1000)
+        assert world.alive(), world.stderr()[-3000:]
     rejections.poll()
     assert rejections.count == expected or (N > 1000 and rejections.count >= expected * 0.5), rejections.count
     assert any("undecodable message" in d for d in rejections.details)
-    assert rss[-1] - rss[PARTS // 2 - 1] < RSS_SLACK_KB, (
-        f"world RSS grew {rss} KiB: it kept growing after the first half"
-    )
+    assert_settled(rss, RSS_SLACK_KB, "world")
 
     # Valid messages with random contents (absurd but in-range values) must not break a handler either.
     bad_total, seen = expected, rejections.count
-    for i, t in enumerate(targets):
-        fuzz.send(t, [encode(m) for m in valid_messages(t.topic.type, extra(N), seed=i)], expect_refusal=False)
+    send_valid(fuzz, targets)
     wait_for(lambda: rejections.poll() and len(world.stderr()) >= 0, timeout=2, what="the world to settle")
     assert world.alive(), world.stderr()[-3000:]
     expected += rejections.poll() - seen
