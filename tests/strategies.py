@@ -15,7 +15,7 @@ import msgspec
 import msgspec.inspect as mi
 from hypothesis import strategies as st
 
-from protocol.messages import SCHEMA_MAJOR
+from protocol.messages import SCHEMA_MAJOR, Bid, BidKind, Pose
 
 # Deterministic examples for the constrained string patterns of protocol.messages.common.
 PATTERN_EXAMPLES = {
@@ -132,3 +132,9 @@ def _enum_value(obj: Any) -> Any:
     if isinstance(obj, enum.Enum):
         return obj.value
     raise TypeError(type(obj))
+
+
+def cannot_bid(auction_id: str = "s1-0001", round_: int = 0, battery_pct: float = 3) -> Bid:
+    """r1's "cannot" bid: its value is +inf (an IEEE float on the wire, the string "Infinity" in JSON)."""
+    return Bid(auction_id=auction_id, round=round_, robot="r1", kind=BidKind.CANNOT, value=math.inf,
+               pose=Pose(x=1, y=2), battery_pct=battery_pct)  # fmt: skip

@@ -10,8 +10,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from protocol import MESSAGES, ProtocolError, decode, encode, to_json, to_jsonable
-from protocol.messages import Bid, BidKind, Pose, RobotState
-from tests.strategies import minimal, required_only_payload, strategy_for
+from protocol.messages import Bid, RobotState
+from tests.strategies import cannot_bid, minimal, required_only_payload, strategy_for
 
 KEY = "btfleet/t/robot/r1/bid/s1"
 
@@ -78,15 +78,7 @@ def test_unknown_enum_value_rejected():
 
 
 def test_infinite_bid_survives_the_wire_and_json():
-    bid = Bid(
-        auction_id="s1-0001",
-        round=0,
-        robot="r1",
-        kind=BidKind.CANNOT,
-        value=math.inf,
-        pose=Pose(x=1, y=2),
-        battery_pct=3,
-    )
+    bid = cannot_bid()
     assert decode(encode(bid), Bid).value == math.inf
     assert to_jsonable(bid)["value"] == "Infinity"
     assert '"value":"Infinity"' in to_json(bid)

@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-import math
 import sys
 
 import pytest
 
 from protocol import keys
-from protocol.messages import Bid, BidKind, Pose
 from protocol.transport import Envelope, Node, TransportSettings
 from tests.conftest import btfleet_cmd, free_port, read_line_with, wait_for
-from tests.strategies import minimal
+from tests.strategies import cannot_bid, minimal
 
 pytestmark = pytest.mark.e2e
 
@@ -22,19 +20,7 @@ def _samples():
         if topic.reply is None:
             for role in topic.roles:
                 yield topic, role, minimal(topic.type)
-    yield (
-        keys.BID,
-        "robot",
-        Bid(
-            auction_id="s1-0009/r2",
-            round=2,
-            robot="r1",
-            kind=BidKind.CANNOT,
-            value=math.inf,
-            pose=Pose(x=1, y=1),
-            battery_pct=4,
-        ),
-    )
+    yield keys.BID, "robot", cannot_bid("s1-0009/r2", round_=2, battery_pct=4)
 
 
 def test_every_family_crosses_two_processes(spawn, fleet):

@@ -15,7 +15,8 @@ import sys
 
 from protocol import encode, keys
 from protocol.messages import ErrorReply
-from protocol.transport import Envelope, Node, TransportSettings
+from protocol.transport import Node, TransportSettings
+from tests.listen import envelopes
 from tests.strategies import minimal
 
 ECHO = "echo"
@@ -39,10 +40,7 @@ def main(fleet: str, endpoint: str) -> None:
     ]
     print("echo ready", flush=True)
     while running:
-        node.inbox.wait(0.2)
-        for item in node.inbox.drain():
-            if not isinstance(item, Envelope):
-                continue
+        for item in envelopes(node, 0.2):
             parts = item.parts
             if item.query is not None:
                 ok = item.msg == minimal(parts.topic.type)
