@@ -24,7 +24,7 @@ import numpy as np
 from protocol.messages import Pose, RangeScan
 
 from . import crowd
-from .neighbours import Neighbour
+from .neighbours import Neighbour, project
 from .tracks import Track, Tracker
 
 log = logging.getLogger("btfleet.robot.motion")
@@ -96,7 +96,7 @@ def carrot(
         return 0, path[0][0], path[0][1]
     best, proj, best_d = index, path[max(index, 1)], math.inf
     for j in range(max(index, 1), min(max(index, 1) + 4, n)):
-        p = _project((x, y), path[j - 1], path[j])
+        p = project((x, y), path[j - 1], path[j])
         d = math.dist((x, y), p)
         if d <= best_d + 1e-9:
             best, proj, best_d = j, p, d
@@ -109,16 +109,6 @@ def carrot(
             return best, at[0] + u * (path[j][0] - at[0]), at[1] + u * (path[j][1] - at[1])
         left -= step
         at, j = path[j], j + 1
-
-
-def _project(p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
-    """The point of segment a-b nearest to p."""
-    dx, dy = b[0] - a[0], b[1] - a[1]
-    length2 = dx * dx + dy * dy
-    if length2 < 1e-12:
-        return a
-    u = max(0.0, min(1.0, ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / length2))
-    return a[0] + u * dx, a[1] + u * dy
 
 
 def pure_pursuit(pose: Pose, target: tuple[float, float], limits: MotionLimits) -> tuple[float, float]:
@@ -136,12 +126,7 @@ def pure_pursuit(pose: Pose, target: tuple[float, float], limits: MotionLimits) 
 
 def scan_points(scan: RangeScan) -> np.ndarray:
     """Obstacle points in the robot frame (N x 2) for rays that hit something."""
-    ranges = np.asarray(scan.ranges, dtype=float)
-    if ranges.size == 0:
-        return np.zeros((0, 2))
-    angles = scan.angle_min + scan.angle_increment * np.arange(ranges.size)
-    hit = ranges < scan.range_max * 0.999
-    return np.column_stack((ranges[hit] * np.cos(angles[hit]), ranges[hit] * np.sin(angles[hit])))
+    return scan_hits(scan)[1]
 
 
 def _trajectory(v: float, w: float, horizon: float, steps: int = 6) -> np.ndarray:

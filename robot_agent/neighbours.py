@@ -157,7 +157,7 @@ def ahead_of(pose: Pose, waypoints: list[Point], ahead_m: float) -> list[Point]:
     here = (pose.x, pose.y)
     best, best_d, proj = 1, math.inf, waypoints[0]
     for j in range(1, len(waypoints)):
-        p = _project(here, waypoints[j - 1], waypoints[j])
+        p = project(here, waypoints[j - 1], waypoints[j])
         d = math.dist(here, p)
         if d < best_d - 1e-9:
             best, best_d, proj = j, d, p
@@ -175,7 +175,8 @@ def ahead_of(pose: Pose, waypoints: list[Point], ahead_m: float) -> list[Point]:
     return out
 
 
-def _project(p: Point, a: Point, b: Point) -> Point:
+def project(p: Point, a: Point, b: Point) -> Point:
+    """The point of segment a-b nearest to p."""
     dx, dy = b[0] - a[0], b[1] - a[1]
     length2 = dx * dx + dy * dy
     if length2 < 1e-12:
