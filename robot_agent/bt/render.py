@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from itertools import pairwise
+from typing import TypeVar
 from xml.sax.saxutils import escape, quoteattr
 
 from .layout import Box, extent, tidy_layout
@@ -20,6 +21,7 @@ from .tree import Tree
 
 COLOURS = {SUCCESS: "#1f4fd8", RUNNING: "#1a9a3a", FAILURE: "#d62828", SKIPPED: "#8c8c8c"}
 TWIN_COLOUR = "#3b82f6"
+T = TypeVar("T")
 #: (text symbol, TikZ symbol) by node ID.
 SYMBOLS = {
     "Sequence": ("→", r"$\rightarrow$"),
@@ -135,13 +137,14 @@ def _walk(view: View):
         yield from _walk(child)
 
 
-def _twin_pairs(view: View, boxes: dict[View, Box]) -> list[tuple[Box, Box]]:
+def _twin_pairs(view: View, drawn: dict[View, T]) -> list[tuple[T, T]]:
+    """The twins to join, as what ``drawn`` has for each view (its box, its Graphviz name)."""
     groups: dict[int, list[View]] = {}
     for v in _walk(view):
         group = getattr(v.node, "group", None)
         if group is not None:
             groups.setdefault(id(group), []).append(v)
-    return [(boxes[a], boxes[b]) for members in groups.values() for a, b in pairwise(members)]
+    return [(drawn[a], drawn[b]) for members in groups.values() for a, b in pairwise(members)]
 
 
 # ---- SVG -------------------------------------------------------------------------------------------------
@@ -324,7 +327,7 @@ def to_dot(tree: Tree, statuses: dict[int, int] | None = None) -> str:
         for c in v.children:
             colour = COLOURS.get(c.status, "#000000")
             out.append(f'  {names[v]} -> {names[c]} [color="{colour}"];')
-    for a, b in _twin_pairs_names(view, names):
+    for a, b in _twin_pairs(view, names):
         out.append(f'  {a} -> {b} [style=dashed, color="{TWIN_COLOUR}", constraint=false];')
     out.append("}")
     return "\n".join(out) + "\n"
@@ -332,15 +335,6 @@ def to_dot(tree: Tree, statuses: dict[int, int] | None = None) -> str:
 
 def _dot_quote(value: str) -> str:
     return '"' + value.replace("\\", "\\\\").replace('"', '\\"').replace("\\\\n", "\\n") + '"'
-
-
-def _twin_pairs_names(view: View, names: dict[View, str]) -> list[tuple[str, str]]:
-    groups: dict[int, list[View]] = {}
-    for v in _walk(view):
-        group = getattr(v.node, "group", None)
-        if group is not None:
-            groups.setdefault(id(group), []).append(v)
-    return [(names[a], names[b]) for m in groups.values() for a, b in pairwise(m)]
 
 
 # ---- text ------------------------------------------------------------------------------------------------
