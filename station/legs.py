@@ -5,15 +5,24 @@ nearest station. The last two are the same for every robot and every round, so t
 once, when it first announces the task, and sends them with the announcement; each robot then plans only
 its own leg to the start (``robot_agent.planning.Planner.leg_from``).
 
-The floors keep the station from importing the robot's planner (``robot_agent``, ``station`` and
-``world_server`` import only ``protocol``), and the legs are a fact of the map, not of the wire, so this
-module holds the station's own small version of the same rules: the map at 0.1 m (a coarse cell is
-blocked if any fine cell it overlaps is; unknown is blocked), obstacles grown by
-``protocol.messages.DEFAULT_PLAN_INFLATION_M`` (centre to centre), a start or goal in the grown band
-snapped to the nearest free cell within 1 m, 8-connected shortest paths (steps 1 and sqrt 2, no corner
-cutting) from a bucket Dijkstra, and a path's d and np by the robot's simplification (a cone pass within
-one cell of the grid path, then exact line-of-sight merges of consecutive anchors).
-``tests/station/test_legs.py`` holds the two to within a few per cent of each other on the same map.
+Why this module copies the robot's rules instead of sharing them: the floors let ``station`` import only
+``protocol``, and ``protocol`` holds the vocabulary (what the messages say), not how to search a grid, so
+the geometry has no place that both the station and ``robot_agent.planning`` may import (a fourth shared
+package would be a new floor). What is copied, and from where:
+
+- the map at 0.1 m, a coarse cell blocked if any fine cell it overlaps is, unknown blocked
+  (``_resampled``; ``planning.grid.GridMap.resampled``);
+- obstacles grown by ``protocol.messages.DEFAULT_PLAN_INFLATION_M`` centre to centre (``_inflate``, by disk
+  shifts; ``planning.inflate.inflate``, by row runs);
+- a start or goal in the grown band snapped to the nearest free cell within 1 m (``_snap``;
+  ``Planner._snap``);
+- 8-connected shortest paths, steps 1 and sqrt 2, no corner cutting, from a bucket Dijkstra
+  (``_field``; ``planning.search.SearchGrid._sweep``), here without the robot's bit-packed moves;
+- a path's d and np: a cone pass within one cell of the grid path, then exact line-of-sight merges
+  (``_cone_anchors``, ``_merge_visible``, ``_clear``; ``planning.legs`` and ``planning.smooth.segment_clear``).
+
+``tests/station/test_legs.py`` holds the two to within a few per cent of each other on the same map, so a
+change to either side that the other does not follow fails there.
 """
 
 from __future__ import annotations
