@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from tests.conftest import btfleet_cmd, read_line_with
+from tests.factories import closing
 from tests.robot_agent.helpers import ScriptedStation
 from tests.world_server.client import WorldClient
 from tests.world_server.conftest import shared_maps
@@ -46,16 +47,8 @@ def start_robot(spawn, router_endpoint, fleet, tmp_path):
 
 @pytest.fixture
 def station(router_endpoint, fleet):
-    made: list[ScriptedStation] = []
-
-    def make(sid: str = "s1") -> ScriptedStation:
-        s = ScriptedStation(router_endpoint, fleet, sid)
-        made.append(s)
-        return s
-
-    yield make
-    for s in made:
-        s.close()
+    """Scripted stations (``ScriptedStation``, ``s1`` unless told otherwise) on this test's router."""
+    yield from closing(lambda sid="s1": ScriptedStation(router_endpoint, fleet, sid))
 
 
 @pytest.fixture

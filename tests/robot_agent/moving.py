@@ -7,24 +7,17 @@ and circles move in straight lines, so the avoidance math is tested on its own.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from protocol.messages import Pose, RangeScan
 from robot_agent.motion import PathFollower, wrap
+from robot_agent.tracks import Track
 
 ROBOT_R = 0.25
 
 
-@dataclass
-class Circle:
-    x: float
-    y: float
-    vx: float = 0.0
-    vy: float = 0.0
-    r: float = 0.3
-
-    def at(self, t: float) -> tuple[float, float]:
-        return self.x + self.vx * t, self.y + self.vy * t
+def circle(x: float, y: float, vx: float = 0.0, vy: float = 0.0, r: float = 0.3) -> Track:
+    """A circle of radius ``r`` that moves in a straight line from (x, y) at t = 0."""
+    return Track(id=0, x=x, y=y, radius=r, t=0.0, vx=vx, vy=vy)
 
 
 def scan_of(pose: Pose, circles: list[tuple[float, float, float]], n: int = 72, range_max: float = 5.0) -> RangeScan:
@@ -44,7 +37,7 @@ def scan_of(pose: Pose, circles: list[tuple[float, float, float]], n: int = 72, 
     return RangeScan(angle_min=-math.pi, angle_increment=2 * math.pi / n, range_max=range_max, ranges=ranges)
 
 
-def meet(follower: PathFollower, pose: Pose, circles: list[Circle], seconds: float, dt: float = 0.1, see=True):
+def meet(follower: PathFollower, pose: Pose, circles: list[Track], seconds: float, dt: float = 0.1, see=True):
     """Drive ``follower`` among moving ``circles``; returns (final pose, closest surface gap, arrived).
 
     Commands act one step late and velocity changes within the drive's acceleration limits.
@@ -55,7 +48,7 @@ def meet(follower: PathFollower, pose: Pose, circles: list[Circle], seconds: flo
     closest = math.inf
     for k in range(round(seconds / dt)):
         t = k * dt
-        seen = [(*c.at(t), c.r) for c in circles] if see else []
+        seen = [(*c.at(t), c.radius) for c in circles] if see else []
         result = follower.step(pose, (v, w), scan_of(pose, seen), t, dt)
         if result.arrived:
             return pose, closest, True
@@ -66,5 +59,5 @@ def meet(follower: PathFollower, pose: Pose, circles: list[Circle], seconds: flo
         pose = Pose(x=pose.x + v * math.cos(theta) * dt, y=pose.y + v * math.sin(theta) * dt, theta=wrap(theta))
         for c in circles:
             cx, cy = c.at(t + dt)
-            closest = min(closest, math.dist((pose.x, pose.y), (cx, cy)) - c.r - ROBOT_R)
+            closest = min(closest, math.dist((pose.x, pose.y), (cx, cy)) - c.radius - ROBOT_R)
     return pose, closest, False

@@ -14,7 +14,7 @@ import pytest
 from protocol.messages import Pose
 from robot_agent.motion import MotionLimits, PathFollower, avoid, movers_in_robot_frame, scan_hits
 from robot_agent.tracks import Tracker, clusters
-from tests.robot_agent.moving import Circle, meet, scan_of
+from tests.robot_agent.moving import circle, meet, scan_of
 
 
 def _track(tracker: Tracker, pose: Pose, circles, t: float):
@@ -79,13 +79,13 @@ def test_movers_in_robot_frame_rotate_position_and_velocity():
 
 SCENARIOS = {
     # Crosses the path from the right at 0.5 m/s, reaching it when the robot does.
-    "from the side": (MotionLimits(), [Circle(3.0, -3.25, 0.0, 0.5)]),
-    "from the side, later": (MotionLimits(), [Circle(3.0, -3.75, 0.0, 0.5)]),
-    "from the left": (MotionLimits(), [Circle(4.0, 4.0, 0.0, -0.5)]),
-    "head-on": (MotionLimits(), [Circle(9.0, 0.0, -0.5, 0.0)]),
+    "from the side": (MotionLimits(), [circle(3.0, -3.25, 0.0, 0.5)]),
+    "from the side, later": (MotionLimits(), [circle(3.0, -3.75, 0.0, 0.5)]),
+    "from the left": (MotionLimits(), [circle(4.0, 4.0, 0.0, -0.5)]),
+    "head-on": (MotionLimits(), [circle(9.0, 0.0, -0.5, 0.0)]),
     # The robot is slower than the person walking up its path from behind.
-    "from behind": (MotionLimits(max_v=0.3), [Circle(-2.5, 0.0, 0.5, 0.0)]),
-    "two crossing": (MotionLimits(), [Circle(3.0, -3.25, 0.0, 0.5), Circle(6.0, 3.0, 0.0, -0.5)]),
+    "from behind": (MotionLimits(max_v=0.3), [circle(-2.5, 0.0, 0.5, 0.0)]),
+    "two crossing": (MotionLimits(), [circle(3.0, -3.25, 0.0, 0.5), circle(6.0, 3.0, 0.0, -0.5)]),
 }
 
 

@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from tests.conftest import REPO, btfleet_cmd, read_line_with
+from tests.factories import closing
 from tests.world_server.client import WorldClient
 
 ARENA = Path(__file__).parent / "maps" / "arena.toml"
@@ -36,16 +37,7 @@ def start_world(spawn, router_endpoint, fleet):
 @pytest.fixture
 def robots(router_endpoint, fleet):
     """Factory of test robots (``WorldClient``) on this test's router; all closed at the end."""
-    made: list[WorldClient] = []
-
-    def make(robot_id: str = "r1", alive: bool = True) -> WorldClient:
-        client = WorldClient(router_endpoint, fleet, robot_id, alive)
-        made.append(client)
-        return client
-
-    yield make
-    for client in made:
-        client.close()
+    yield from closing(lambda robot_id="r1", alive=True: WorldClient(router_endpoint, fleet, robot_id, alive))
 
 
 def step_all(clients: list[WorldClient], commands: list[tuple[float, float] | None]):
