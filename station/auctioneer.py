@@ -218,6 +218,8 @@ class Auctioneer(Reports):
         """A TaskStatus somebody else published: who holds what, and robots' reports on our tasks."""
         if status.station == self.station and role == "station":
             return
+        if role == "station" and speaker == status.station:
+            self._heard_owner(status)
         if status.robot and status.task_id not in self.tasks:
             self._heard_holding(status.robot, status.task_id, status.state in HELD)
         if role == "robot" and status.robot:
@@ -291,6 +293,13 @@ class Auctioneer(Reports):
             # every robot is full (or none is alive): the next one with room hears at once. A robot calling
             # for help counts as having room: its bid is how it says it works again.
             return
+        # No more rounds at once than our share of the robots with room (the stations with tasks waiting
+        # share them): each round needs one, and rounds beyond would end with their bidders gone to other
+        # rounds, announced again to every robot.
+        room = sum(not self.is_busy(r) for r in self.alive)  # as above: one calling for help counts
+        limit = min(self.config.max_parallel, max(1, -(-room // self.stations_waiting())))
+        if len(self.rounds) >= limit:
+            return
         in_flight = any(r.candidate is not None for r in self.rounds.values())
         if not in_flight:
             self._rematch.clear()
@@ -299,7 +308,7 @@ class Auctioneer(Reports):
             key=lambda e: (-e.priority, e.seq),
         )
         for entry in due:
-            if len(self.rounds) >= self.config.max_parallel:
+            if len(self.rounds) >= limit:
                 return
             self._open(entry)
 
@@ -342,12 +351,15 @@ class Auctioneer(Reports):
             return
         for rnd in closing:
             rnd.ranking = rnd.valid_bids(self.plan_changed)
-        won = joint.winners(closing, self._eligible)
+        won = joint.winners(closing, self._eligible_now)
+        if rest := [r for r in closing if r.task_id not in won]:  # then robots another station is awarding
+            taken = set(won.values())
+            won |= joint.winners(rest, lambda rnd, r: r not in taken and self._eligible(rnd, r))
         for rnd in closing:
             robot = won.get(rnd.task_id)
             if robot is not None:
                 rnd.ranking = [x for x in rnd.ranking if x[1] == robot] + [x for x in rnd.ranking if x[1] != robot]
-                self._award_next(rnd, f"joint close of {len(closing)} rounds")
+                self._award_next(rnd, f"joint close of {len(closing)} rounds", keep=True)
             elif rnd.ranking or rnd.had_finite_bids():
                 self._rematch_later(rnd, "its bidders went to other rounds" if rnd.ranking else "stale bids only")
             else:
@@ -378,10 +390,16 @@ class Auctioneer(Reports):
             return False  # its plan changed since it bid (it accepted another task): the bid is stale
         return not any(o is not rnd and o.candidate == robot for o in self.rounds.values())
 
-    def _award_next(self, rnd: Round, why: str) -> None:
+    def _eligible_now(self, rnd: Round, robot: str) -> bool:
+        return self._eligible(rnd, robot) and not self.offered_elsewhere(robot)
+
+    def _award_next(self, rnd: Round, why: str, keep: bool = False) -> None:
+        """Award the round's best eligible bidder; one another station is awarding now only after the others
+        (it would most likely decline), unless ``keep`` (the joint close's pick comes first)."""
         entry = self.tasks[rnd.task_id]
         rnd.candidate = None
-        for value, robot in rnd.ranking or []:
+        order = rnd.ranking or []
+        for value, robot in order if keep else sorted(order, key=lambda x: self.offered_elsewhere(x[1])):
             if self._eligible(rnd, robot):
                 rnd.candidate, rnd.value, rnd.attempts, rnd.last_sent = robot, value, 0, -math.inf
                 entry.robot, entry.awarding = robot, True

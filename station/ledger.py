@@ -11,10 +11,15 @@ import math
 
 import msgspec
 
-from protocol.messages import RobotInfo, SubTask, TaskState
+from protocol.messages import RobotInfo, SubTask, TaskState, TaskStatus
 
 from .records import TaskEntry
 from .rounds import AuctionConfig, Changed, Effect, Publish
+
+#: Simulated seconds another station's word that it has tasks waiting counts without news from it.
+STATION_TTL_S = 60.0
+#: ... and its word that it is awarding a robot (an award is answered within about a second).
+OFFER_TTL_S = 3.0
 
 
 class Ledger:
@@ -39,6 +44,13 @@ class Ledger:
         #: task id -> the robots' answers of its last round without a finite bid (``Round.answers``); kept
         #: until a robot takes the task, shown by ``btfleet tasks list`` (in memory: the next round refills it).
         self.answers: dict[str, str] = {}
+        #: Other stations' tasks waiting for a robot (queued or auctioning), by station, from their owners'
+        #: TaskStatus, and when each station was last heard: they share the robots with room with ours.
+        self.waiting_elsewhere: dict[str, set[str]] = {}
+        self._station_heard: dict[str, float] = {}
+        #: Other stations' awards in flight: task id -> (the robot, when heard), from the owner's TaskStatus
+        #: (auctioning, naming its candidate), until the owner's next status of it or ``OFFER_TTL_S``.
+        self.offers: dict[str, tuple[str, float]] = {}
         self.now: float | None = None
         self._out: list[Effect] = []
 
@@ -68,6 +80,31 @@ class Ledger:
 
     def _plan_changed_at(self, robot: str, t: float) -> None:
         self.plan_changed[robot] = max(self.plan_changed.get(robot, -math.inf), t)
+
+    def _heard_owner(self, status: TaskStatus) -> None:
+        """Another station's own word on one of its tasks: waiting for a robot or not, being awarded or not."""
+        tasks = self.waiting_elsewhere.setdefault(status.station, set())
+        if status.state in (TaskState.QUEUED, TaskState.AUCTIONING):
+            tasks.add(status.task_id)
+        else:
+            tasks.discard(status.task_id)
+        self._station_heard[status.station] = self.t
+        if status.state == TaskState.AUCTIONING and status.robot:
+            self.offers[status.task_id] = (status.robot, self.t)
+            if len(self.offers) > 256:  # owners' next statuses were lost: forget the expired
+                self.offers = {k: v for k, v in self.offers.items() if self.t - v[1] <= OFFER_TTL_S}
+        else:
+            self.offers.pop(status.task_id, None)
+
+    def offered_elsewhere(self, robot: str) -> bool:
+        """Another station is awarding ``robot`` a task now: it will most likely take that one."""
+        return any(r == robot and self.t - t <= OFFER_TTL_S for r, t in self.offers.values())
+
+    def stations_waiting(self) -> int:
+        """Stations with tasks waiting for a robot, this one included: the others heard of in the last
+        ``STATION_TTL_S`` (a station gone quiet stops counting)."""
+        fresh = (s for s, tasks in self.waiting_elsewhere.items() if tasks)
+        return 1 + sum(1 for s in fresh if self.t - self._station_heard.get(s, -math.inf) <= STATION_TTL_S)
 
     def _heard_holding(self, robot: str, task_id: str, holds: bool) -> None:
         """Somebody says ``robot`` holds (or no longer holds) a task not ours."""

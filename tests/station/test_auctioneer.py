@@ -276,10 +276,12 @@ def test_rounds_closing_together_are_awarded_jointly_best_pair_first():
 def test_a_round_that_lost_its_bidder_is_announced_again_after_the_ack_and_stale_bids_are_not_used():
     a = Auctioneer("s1", AuctionConfig(max_parallel=2))
     a.robot_alive("r1")
+    a.robot_alive("r2")  # two robots with room: two rounds at once
     a.submitted(entry(1))
     a.submitted(entry(2))
     a.clock(0.0)
     a.take()
+    a.robot_lost("r2")  # both rounds now wait for r1 alone
     with a.batch():
         a.bid(bid("s1-0001", 1, "r1", 2.0))
         a.bid(bid("s1-0002", 1, "r1", 1.0))
