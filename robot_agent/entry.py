@@ -130,10 +130,9 @@ def run_robot(
     log_level: str = "INFO",
     log_json: bool = False,
 ) -> None:
-    """Run a robot until SIGINT/SIGTERM (the options of ``btfleet robot``)."""
-    import signal
-    import threading
+    """Run a robot until SIGINT/SIGTERM (the options of ``btfleet robot``).
 
+    Over 80 lines only by its signature, one keyword per option of the command line."""
     from protocol.datadir import robot_cid_db
     from protocol.keys import KeyGrammarError, check_name
     from protocol.logs import setup_logging
@@ -143,12 +142,9 @@ def run_robot(
         check_name("robot id", id_)
     except KeyGrammarError as exc:
         _fail(str(exc))
-    if cid_arch not in ("default", "paper"):
-        _fail(f"--cid-arch {cid_arch!r}: use default or paper")
-    if synthetic_battery not in ("words", "formula"):
-        _fail(f"--synthetic-battery {synthetic_battery!r}: use words or formula")
-    if check_speed not in ("cruise", "current"):
-        _fail(f"--check-speed {check_speed!r}: use cruise or current")
+    _one_of("--cid-arch", cid_arch, ("default", "paper"))
+    _one_of("--synthetic-battery", synthetic_battery, ("words", "formula"))
+    _one_of("--check-speed", check_speed, ("cruise", "current"))
     try:
         cid_path = cid_db or str(robot_cid_db(fleet, id_))
     except KeyGrammarError as exc:
@@ -169,9 +165,7 @@ def run_robot(
 
     limit_arenas()  # before Zenoh starts its threads
 
-    from .agent import RobotAgent, RobotConfig
-    from .bt.errors import BTError
-    from .platforms import PlatformError
+    from .agent import RobotConfig
 
     config = RobotConfig(
         fleet=fleet,
@@ -204,6 +198,20 @@ def run_robot(
         platform=platform,
         ros2=ros2,
     )
+    _serve(config, settings)
+
+
+def _serve(config, settings) -> None:
+    """Start the robot and run it until SIGINT/SIGTERM; a start that fails is one line and status 2."""
+    import signal
+    import threading
+
+    from protocol.transport import TransportError
+
+    from .agent import RobotAgent
+    from .bt.errors import BTError
+    from .platforms import PlatformError
+
     try:
         agent = RobotAgent(config, settings)
     except TransportError as exc:  # the router cannot be reached: the status every command gives
@@ -215,9 +223,14 @@ def run_robot(
         agent.start()
     except (PlatformError, BTError, ValueError, OSError) as exc:
         agent.close()
-        _fail(f"robot {id_} could not start: {exc}")
-    print(f"robot {id_} ready", flush=True)
+        _fail(f"robot {config.id} could not start: {exc}")
+    print(f"robot {config.id} ready", flush=True)
     try:
         agent.run(stop)
     finally:
         agent.close()
+
+
+def _one_of(option: str, value: str, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        _fail(f"{option} {value!r}: use {' or '.join(allowed)}")
