@@ -6,8 +6,12 @@ Every figure comes from a real ``btfleet run`` (router, world, stations, robots 
 - start-up: wall seconds from spawning 20 robots to all 20 registered with the world (goal <= 5 s);
 - the bid burst (lockstep speed): simulated over wall seconds while running, for 1, 5, 10, 20, 50 (and
   100) robots with 3 tasks each on ``paper`` (2 stations from 20 robots, 5 from 50, 10 from 100; goal >= 5x
-  for 50 robots and 150 tasks), capped at ``--sim-s`` simulated seconds each: every task is announced in
-  them, so every robot bids on every one; the robots' CPU seconds are the cost of the burst;
+  for 50 robots and 150 tasks), capped at ``--sim-s`` simulated seconds each: the robots' CPU seconds are the
+  cost of the burst, and its traffic is counted from the summary (deterministic in lockstep, whatever the
+  load): rounds per announced task (``task_results[].rounds``), announcements, bids, awards, and the
+  auction messages each robot decodes (every announcement and task status, plus its own awards); a world
+  that evicted a robot it waited too long for (``evicted`` > 0, the machine overloaded) made the run
+  non-deterministic, so its counts are not comparable;
 - completion: ``--completion R,S`` (50 robots, 5 stations), one task each, run until every task is completed.
 
 Usage: ``python bench/scale.py [--sizes 1,5,10,20,50,100] [--sim-s 60] [--no-completion] [--completion 100,10]``.
@@ -41,6 +45,25 @@ def btfleet_run(out: Path, *args: str, timeout: float = 1800) -> tuple[int, dict
             f"btfleet run {' '.join(args)} wrote no summary:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
         )
     return proc.returncode, json.loads(path.read_text()), wall
+
+
+def traffic(s: dict, robots: int, results: Path) -> dict:
+    """The auction traffic of one run, from its summary (and the world's log for evictions)."""
+    by = s["messages"]["by_topic"]
+    rounds = [t["rounds"] for t in s["task_results"] if t["rounds"] > 0]
+    heard = sum(by.get(k, 0) for k in ("station.announce", "robot.announce", "station.task_status",
+                                       "robot.task_status")) + by.get("station.award", 0) / max(1, robots)  # fmt: skip
+    log = results / "logs" / "world.log"
+    return {
+        "tasks_announced": len(rounds),
+        "rounds": sum(rounds),
+        "rounds_per_task": round(sum(rounds) / max(1, len(rounds)), 2),
+        "announcements": by.get("station.announce", 0),
+        "bids": by.get("robot.bid", 0),
+        "awards": by.get("station.award", 0),
+        "auction_msgs_per_robot": round(heard),
+        "evicted": log.read_text(errors="replace").count("evicted") if log.exists() else None,
+    }
 
 
 def main() -> None:
@@ -86,6 +109,7 @@ def main() -> None:
             cpu = s["wall"].get("cpu_s", {})
             robots_cpu = sum(v for k, v in cpu.items() if k.startswith("robot@"))
             speed[n] = {
+                **traffic(s, n, tmp / f"speed{n}"),
                 "sim_over_wall": s["sim_over_wall"],
                 "sim_s": s["sim_time_s"],
                 "tasks": s["tasks"]["total"],
@@ -102,6 +126,11 @@ def main() -> None:
             print(f"lockstep {n:>2} robots, {s['tasks']['total']:>3} tasks: {s['sim_over_wall']:6.2f}x real time "
                   f"({s['sim_time_s']:.0f} sim s; CPU s robots {robots_cpu:.1f}, world {cpu.get('world')}, "
                   f"runner {cpu.get('runner')})", flush=True)  # fmt: skip
+            f = speed[n]
+            print(f"  rounds per task {f['rounds_per_task']} ({f['rounds']} for {f['tasks_announced']}); messages: "
+                  f"{f['announcements']} announcements, {f['bids']} bids, {f['awards']} awards; "
+                  f"{f['auction_msgs_per_robot']} auction messages decoded per robot; evicted {f['evicted']}",
+                  flush=True)  # fmt: skip
         out["lockstep_speed"] = speed
         if 10 in speed:
             out["lockstep_10_goal_50x_met"] = speed[10]["sim_over_wall"] >= 50
