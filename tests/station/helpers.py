@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import subprocess
 import threading
 import time
 from pathlib import Path
@@ -13,6 +14,8 @@ from protocol.transport import Node, TransportSettings
 from station.intake import Bounds
 from station.rounds import AuctionConfig
 from station.server import StationConfig, StationServer
+from tests.conftest import btfleet_cmd
+from tests.station.peers.bidder import Bidder
 
 BOUNDS = Bounds(-20, -20, 20, 20)
 #: Quick auctions for tests, in simulated seconds (the test clock runs 5x real time).
@@ -100,3 +103,31 @@ def story(db: Path, task_ids=None) -> str:
         for e in read_events(db)
         if task_ids is None or e.task_id in task_ids
     )
+
+
+class ProcessRig:
+    """For tests of station processes: a test clock, a client node, in-process bidders and the ``btfleet``
+    command line, all on this test's router; ``close`` stops the bidders and the clock. A test's fixture adds
+    how it starts its stations (a subclass with a ``station`` method)."""
+
+    def __init__(self, endpoint: str, fleet: str, make_node, db: Path) -> None:
+        self.endpoint, self.fleet, self.db = endpoint, fleet, db
+        self.publisher = ClockPublisher(endpoint, fleet).start()
+        self.client = make_node("client", "tester")
+        self._make_node = make_node
+        self._bidders: list[Bidder] = []
+
+    def bidder(self, robot: str, value: float, **kw) -> Bidder:
+        b = Bidder(self._make_node("robot", robot), value=value, **kw).start()
+        self._bidders.append(b)
+        return b
+
+    def cli(self, *args: str, timeout: float = 30) -> subprocess.CompletedProcess:
+        """``btfleet GROUP COMMAND ...`` (the first two words of ``args``) on this fleet and router."""
+        cmd = btfleet_cmd(*args[:2], "--fleet", self.fleet, "--connect", self.endpoint, *args[2:])
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+
+    def close(self) -> None:
+        for b in self._bidders:
+            b.stop()
+        self.publisher.close()

@@ -20,8 +20,7 @@ from protocol.messages import HelpCall, HelpReason, Pose, TaskState
 from protocol.transport import Envelope
 from station.intake import parse_subtasks
 from tests.conftest import btfleet_cmd, read_line_with
-from tests.station.helpers import ClockPublisher, records, story, submission, submit, wait_until
-from tests.station.peers.bidder import Bidder
+from tests.station.helpers import ProcessRig, records, story, submission, submit, wait_until
 from world_server.grid import to_occupancy_grid
 from world_server.maps import load_map
 
@@ -30,14 +29,7 @@ pytestmark = pytest.mark.e2e
 
 @pytest.fixture
 def rig(router_endpoint, fleet, make_node, spawn, tmp_path):
-    clock = ClockPublisher(router_endpoint, fleet).start()
-    bidders: list[Bidder] = []
-
-    class Rig:
-        endpoint = router_endpoint
-        client = make_node("client", "tester")
-        db = tmp_path / "s1.db"
-
+    class Rig(ProcessRig):
         @staticmethod
         def station(*extra: str, bounds: str | None = "-20,-20,20,20"):
             where = ["--bounds", bounds] if bounds else []
@@ -49,21 +41,9 @@ def rig(router_endpoint, fleet, make_node, spawn, tmp_path):
             read_line_with(proc, "station s1 ready", timeout=20)
             return proc
 
-        @staticmethod
-        def bidder(robot: str, value: float, **kw) -> Bidder:
-            b = Bidder(make_node("robot", robot), value=value, **kw).start()
-            bidders.append(b)
-            return b
-
-        @staticmethod
-        def cli(*args: str, timeout: float = 30) -> subprocess.CompletedProcess:
-            cmd = btfleet_cmd(*args[:2], "--fleet", fleet, "--connect", router_endpoint, *args[2:])
-            return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
-
-    yield Rig
-    for b in bidders:
-        b.stop()
-    clock.close()
+    rig = Rig(router_endpoint, fleet, make_node, tmp_path / "s1.db")
+    yield rig
+    rig.close()
 
 
 def _serve_map(node, grid, stop: threading.Event) -> threading.Thread:

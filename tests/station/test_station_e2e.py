@@ -17,8 +17,7 @@ from protocol.messages import HelpCall, HelpReason, Pose, TaskState, TaskStatus
 from protocol.transport import Envelope
 from station.store import read_events
 from tests.conftest import btfleet_cmd, read_line_with
-from tests.station.helpers import ClockPublisher, records, story, submission, submit, wait_until
-from tests.station.peers.bidder import Bidder
+from tests.station.helpers import ProcessRig, records, story, submission, submit, wait_until
 
 #: A silent holder's tasks wait this long (simulated) before they are re-auctioned.
 SILENCE = LEASE_S + REAUCTION_MARGIN_S
@@ -29,15 +28,8 @@ pytestmark = pytest.mark.e2e
 @pytest.fixture
 def rig(router_endpoint, fleet, make_node, spawn, tmp_path):
     """A test clock, a client, station processes, bidder processes and in-process bidders."""
-    clock = ClockPublisher(router_endpoint, fleet).start()
-    bidders: list[Bidder] = []
 
-    class Rig:
-        endpoint = router_endpoint
-        client = make_node("client", "tester")
-        publisher = clock
-        db = tmp_path / "s1.db"
-
+    class Rig(ProcessRig):
         @staticmethod
         def station(*extra: str, id_: str = "s1"):
             proc = spawn(
@@ -57,21 +49,9 @@ def rig(router_endpoint, fleet, make_node, spawn, tmp_path):
             read_line_with(proc, f"bidder {robot} ready", timeout=20)
             return proc
 
-        @staticmethod
-        def bidder(robot: str, value: float, **kw) -> Bidder:
-            b = Bidder(make_node("robot", robot), value=value, **kw).start()
-            bidders.append(b)
-            return b
-
-        @staticmethod
-        def cli(*args: str, timeout: float = 30) -> subprocess.CompletedProcess:
-            cmd = btfleet_cmd(*args[:2], "--fleet", fleet, "--connect", router_endpoint, *args[2:])
-            return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
-
-    yield Rig
-    for b in bidders:
-        b.stop()
-    clock.close()
+    rig = Rig(router_endpoint, fleet, make_node, tmp_path / "s1.db")
+    yield rig
+    rig.close()
 
 
 def _status_spy(rig):

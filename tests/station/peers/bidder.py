@@ -24,19 +24,8 @@ import msgspec
 
 from protocol import keys
 from protocol.keys import WORLD_ID
-from protocol.messages import (
-    AuctionAnnouncement,
-    Award,
-    AwardAck,
-    Bid,
-    BidKind,
-    Clock,
-    Pose,
-    RobotInfo,
-    TaskProgress,
-    TaskState,
-    TaskStatus,
-)
+from protocol.messages import Clock, Pose, RobotInfo, TaskProgress, TaskState, TaskStatus
+from protocol.messages.auction import AuctionAnnouncement, Award, AwardAck, Bid, BidKind  # what a bidder speaks
 from protocol.transport import Envelope, Node, TransportSettings
 
 
