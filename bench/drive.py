@@ -55,9 +55,8 @@ def timed(fn, acc: list[float]):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--robots", type=int, default=10)
-    ap.add_argument("--steps", type=int, default=600)
-    ap.add_argument("--seed", type=int, default=1)
+    for name, default in (("robots", 10), ("steps", 600), ("seed", 1)):
+        ap.add_argument(f"--{name}", type=int, default=default)
     ap.add_argument("--smoke", action="store_true", help="2 robots, 50 steps: a check that it runs")
     a = ap.parse_args()
     if a.smoke:
@@ -102,11 +101,9 @@ def main() -> None:
            "world_ms_per_step": round(world_s / a.steps * 1e3, 3), "arrivals": arrivals,
            "collisions": {k: sum(r.collisions[k] for r in world.robots) for k in ("wall", "robot", "obstacle")},
            "digest": digest.hexdigest()[:16]}  # fmt: skip
-    print(
-        f"driver {out['driver_ms_per_robot_step']:.3f} ms per robot step (planning apart: {plan_s[0]:.1f} s); "
-        f"world (step + states) "
-        f"{out['world_ms_per_step']:.2f} ms per step; {arrivals} arrivals; digest {out['digest']}"
-    )
+    line = ("driver {driver_ms_per_robot_step:.3f} ms per robot step (planning apart: {planning_s:.1f} s); world "
+            "(step + states) {world_ms_per_step:.2f} ms per step; {arrivals} arrivals; digest {digest}")  # fmt: skip
+    print(line.format(**out))
     print(json.dumps(out))
 
 

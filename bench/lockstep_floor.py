@@ -35,6 +35,7 @@ from fleet.run.procs import free_port  # noqa: E402
 from protocol import keys  # noqa: E402
 from protocol.messages import Clock, ClockMode, Pose, RangeScan, RobotState, StepDone, VelocityCommand  # noqa: E402
 from protocol.transport import Envelope, Node, TransportSettings  # noqa: E402
+from tests.listen import envelopes  # noqa: E402
 
 DT = 0.2  # btfleet run's lockstep step
 SCAN = RangeScan(angle_min=-3.14159, angle_increment=6.28318 / 32, range_max=5.0, ranges=[5.0] * 32)
@@ -49,10 +50,7 @@ def participant(fleet: str, endpoint: str, role: str, pid: str) -> None:
     clock_step = state_step = done = -1
     print("ready", flush=True)
     while True:
-        node.inbox.wait(1.0)
-        for item in node.inbox.drain():
-            if not isinstance(item, Envelope):
-                continue
+        for item in envelopes(node, 1.0):
             if isinstance(item.msg, Clock):
                 clock_step = item.msg.step
             elif isinstance(item.msg, RobotState):

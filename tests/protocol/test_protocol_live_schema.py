@@ -41,7 +41,7 @@ from protocol.messages import (
 from protocol.schema import DIALECT, SCHEMA_DIR
 from protocol.transport import Node, TransportSettings
 from tests.conftest import REPO, btfleet_cmd, wait_for
-from tests.strategies import minimal
+from tests.strategies import cannot_bid, minimal
 
 pytestmark = pytest.mark.e2e
 
@@ -49,16 +49,11 @@ SCENARIO = """
 name = "contract"
 seed = 4
 robots = 2
-[[task]]
-start = [8, 6]
-goal = [12, 10]
-[[task]]
-start = [44, 42]
-goal = [40, 38]
-[[task]]
-start = [9, 12]
-goal = [14, 4]
-requirements = ["warp_drive"]
+task = [
+  { start = [8, 6], goal = [12, 10] },
+  { start = [44, 42], goal = [40, 38] },
+  { start = [9, 12], goal = [14, 4], requirements = ["warp_drive"] },  # nobody has it: CANNOT bids
+]
 """
 
 #: Messages checked per type (every Bid is: the CANNOT ones are the point).
@@ -193,14 +188,8 @@ def test_live_traffic_of_every_message_type_matches_the_committed_schemas(tmp_pa
 
 def test_an_infinite_bid_in_json_matches_its_schema_and_a_string_elsewhere_does_not():
     """The JSON form of +inf is the string the schema names; where a field is bounded, that string is refused."""
-    import math
-
-    from protocol.messages import Bid, BidKind
-
     validators = _validators()
-    bid = Bid(auction_id="s1-0001", round=0, robot="r1", kind=BidKind.CANNOT, value=math.inf,
-              pose=Pose(x=1, y=2), battery_pct=50)  # fmt: skip
-    doc = to_jsonable(bid)
+    doc = to_jsonable(cannot_bid(battery_pct=50))
     assert doc["value"] == "Infinity"
     validators["Bid"].validate(doc)
     assert not validators["Bid"].is_valid({**doc, "battery_pct": "Infinity"})  # Percent is bounded: never inf
