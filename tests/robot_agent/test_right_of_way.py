@@ -17,31 +17,14 @@ from robot_agent.driver import Driver
 from robot_agent.motion import MotionLimits
 from robot_agent.neighbours import IntentSender, Neighbours, ahead_of, id_rank
 from robot_agent.planning import Planner
+from tests.robot_agent.doorway import Outbox, doorway_map
 from world_server import states
 from world_server.bodies import RobotSpec
 from world_server.grid import to_occupancy_grid
 from world_server.maps import load_map
 from world_server.world import World
 
-DOORWAY = """
-name = "doorway"
-bounds = [0.0, 0.0, 12.0, 6.0]
-resolution = 0.1
-obstacles = [{ rect = [5.9, 0.0, 6.1, 2.4] }, { rect = [5.9, 3.6, 6.1, 6.0] }]
-[sensors]
-rays = 72
-range_max = 5.0
-"""
-
-
-class Outbox:
-    """Collects what one robot publishes (the test delivers it to the other robot two steps later)."""
-
-    def __init__(self) -> None:
-        self.sent: list[RobotIntent] = []
-
-    def publish(self, topic, msg, subject=None) -> None:
-        self.sent.append(msg)
+DOORWAY = doorway_map("doorway")
 
 
 def _drive(tmp_path, with_intents: bool, steps: int = 1400):

@@ -19,30 +19,14 @@ from robot_agent.motion import MotionLimits
 from robot_agent.neighbours import IDLE_PRIORITY, IntentSender, Neighbours
 from robot_agent.planning import Planner
 from robot_agent.yielding import Ground, StandAside
+from tests.robot_agent.doorway import Outbox, doorway_map
 from world_server import states
 from world_server.bodies import RobotSpec
 from world_server.grid import to_occupancy_grid
 from world_server.maps import load_map
 from world_server.world import World
 
-HALL = """
-name = "hall"
-bounds = [0.0, 0.0, 12.0, 6.0]
-resolution = 0.1
-obstacles = [{ rect = [5.9, 0.0, 6.1, 2.4] }, { rect = [5.9, 3.6, 6.1, 6.0] }]
-stations = [{ id = "s1", pose = [3.5, 5.6, -1.5708], docks = 1 }]
-[sensors]
-rays = 72
-range_max = 5.0
-"""
-
-
-class Outbox:
-    def __init__(self) -> None:
-        self.sent: list[RobotIntent] = []
-
-    def publish(self, topic, msg, subject=None) -> None:
-        self.sent.append(msg)
+HALL = doorway_map("hall", 'stations = [{ id = "s1", pose = [3.5, 5.6, -1.5708], docks = 1 }]')
 
 
 def _world(tmp_path):
