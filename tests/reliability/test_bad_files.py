@@ -98,13 +98,14 @@ def test_world_refuses_a_bad_map_file(tmp_path, case):
     _clear_error(runner.invoke(app, ["world", "--map", str(path), "--max-steps", "1"]), MAP_CASES[case], 2)
 
 
+#: Absurd values of the world's options: each error names its option.
+ABSURD_WORLD = (("--speed", "0"), ("--dt", "nan"), ("--obstacles", "-4"), ("--lockstep-timeout", "0"))
+
+
 @pytest.mark.parametrize(
     ("args", "text"),
     [
-        (["--speed", "0"], "--speed"),
-        (["--dt", "nan"], "--dt"),
-        (["--obstacles", "-4"], "--obstacles"),
-        (["--lockstep-timeout", "0"], "--lockstep-timeout"),
+        *(([option, value], option) for option, value in ABSURD_WORLD),
         (["--map", "/nonexistent/map.toml"], "cannot read map"),
         (["--map", "moon"], "unknown map 'moon'"),
     ],
