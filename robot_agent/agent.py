@@ -221,7 +221,8 @@ class RobotAgent:
 
     def close(self) -> None:
         try:
-            self.platform.send_velocity(0.0, 0.0)
+            if self.platform.spawn is not None:  # only a registered body is stopped: a refused one may be another's
+                self.platform.send_velocity(0.0, 0.0)
         except Exception:  # the session may already be gone
             pass
         try:

@@ -51,3 +51,15 @@ def test_a_good_tree_passes_the_check_and_the_robot_goes_on_to_its_router(tmp_pa
     out = _robot(tmp_path, "--tree", str(tree), "--connect", f"tcp/127.0.0.1:{free_port()}")
     assert out.returncode == EXIT_UNREACHABLE and "cannot open a Zenoh client session" in out.stderr, out.stderr
     assert not any(tmp_path.iterdir())
+
+
+def test_a_robot_that_never_registered_sends_no_velocity_command_when_it_closes(make_node, router_endpoint, fleet):
+    from protocol.transport import TransportSettings
+    from robot_agent.agent import RobotAgent, RobotConfig
+
+    watch = make_node("client", "watch")
+    watch.subscribe(watch.keys.everything())
+    agent = RobotAgent(RobotConfig(fleet=fleet, id="r1"), TransportSettings(connect=[router_endpoint]))
+    agent.close()  # as after a refused registration: the body of that id may be another process's
+    time.sleep(0.3)
+    assert [type(item.msg).__name__ for item in watch.inbox.drain() if isinstance(item, Envelope)] == []
