@@ -225,7 +225,7 @@ def test_a_certificate_for_r1_is_refused_by_a_process_started_as_another_id(tls)
     for args in (["robot", "--id", "r2"], ["station", "--id", "r2", "--pose", "1,1"], ["world"]):
         result = subprocess.run(btfleet_cmd(*args, "--connect", tls.router.tls), env=env, capture_output=True,
                                 text=True, timeout=60)  # fmt: skip
-        assert result.returncode in (1, 2), result.stderr
+        assert result.returncode == 78, result.stderr  # EXIT_CONFIG: a restart would not fix it
         lines = result.stderr.strip().splitlines()
         assert len(lines) == 1 and "names 'r1', not this" in lines[0] and "Traceback" not in result.stderr, lines
     # Its own certificate passes the check: the robot gets as far as the network (nothing listens there).
