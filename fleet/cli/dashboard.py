@@ -39,6 +39,7 @@ def missing_web_stack() -> str | None:
 
 def dashboard(
     fleet: options.Fleet = "default",
+    lease_ms: options.LeaseMs = None,
     connect: options.Connect = None,
     listen: options.Listen = None,
     mode: options.Mode = None,
@@ -63,7 +64,7 @@ def dashboard(
     if not 0.5 <= rate <= 60:
         raise typer.BadParameter(f"{rate} is not in 0.5..60", param_hint="--rate")
     try:
-        settings = options.transport_settings(connect, listen, mode)
+        settings = options.transport_settings(connect, listen, mode, lease_ms)
         apps = {"/studio/api": studio_api()}
         serve(
             settings,

@@ -33,6 +33,10 @@ LogLevel = Annotated[
     str, typer.Option("--log-level", envvar="BTFLEET_LOG_LEVEL", help="DEBUG, INFO, WARNING or ERROR.")
 ]
 LogJson = Annotated[bool, typer.Option("--log-json", help="Log one JSON object per line.")]
+LeaseMs = Annotated[
+    int | None,
+    typer.Option("--lease-ms", help="Zenoh transport lease (ms): how long a hung peer looks alive (BTFLEET_LEASE_MS)."),
+]
 
 
 def start_logging(process: str, level: str, json_lines: bool) -> None:

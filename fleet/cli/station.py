@@ -75,7 +75,7 @@ def station(
         typer.Option("--joint/--no-joint", help="Award rounds that close in the same step jointly (profile: yes)."),
     ] = None,
     sync: Annotated[str, typer.Option("--sync", help="SQLite synchronous mode: FULL or NORMAL.")] = "FULL",
-    lease_ms: Annotated[int | None, typer.Option("--lease-ms", help="Zenoh transport lease (ms).")] = None,
+    lease_ms: options.LeaseMs = None,
     fleet: options.Fleet = "default",
     connect: options.Connect = None,
     listen: options.Listen = None,

@@ -47,6 +47,7 @@ def world(
         bool, typer.Option("--ros2", help="Also speak ROS 2 (rmw_zenoh): each robot under /<id>/, /map latched.")
     ] = False,
     ros_domain: Annotated[int, typer.Option("--ros-domain", envvar="ROS_DOMAIN_ID", help="ROS domain id, 0..232.")] = 0,
+    lease_ms: options.LeaseMs = None,
     connect: options.Connect = None,
     listen: options.Listen = None,
     mode: options.Mode = None,
@@ -70,7 +71,7 @@ def world(
         typer.echo("error: --ros2 needs the rosbags package: pip install 'btfleet[ros2]'", err=True)
         raise typer.Exit(2)
     try:
-        settings = options.transport_settings(connect, listen, mode)
+        settings = options.transport_settings(connect, listen, mode, lease_ms)
         check_certificate(settings, "world", WORLD_ID)
         wmap = load_map(map_)
     except TransportError as exc:

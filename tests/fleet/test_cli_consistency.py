@@ -86,6 +86,22 @@ def test_settings_a_restart_cannot_fix_exit_78_everywhere(tmp_path):
     assert not any(tmp_path.iterdir())
 
 
+def test_every_process_takes_the_lease_and_refuses_one_out_of_range(tmp_path):
+    env = {"BTFLEET_DATA_DIR": str(tmp_path / "data"), "CWD": str(tmp_path)}
+    cases = {
+        "world": ("world",),
+        "station": ("station", "--id", "s1", "--pose", "1,1"),
+        "robot": ("robot", "--id", "r1"),
+        "dashboard": ("dashboard", "--port", "0"),
+    }
+    procs = {name: _start((*args, "--lease-ms", "5"), env) for name, args in cases.items()}
+    for name, proc in procs.items():
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == EXIT_CONFIG, f"{name}: {err[-2000:]}"
+        assert err.strip() == "error: lease 5 ms is out of range 100..600000", f"{name}: {err[-2000:]}"
+    assert not any(tmp_path.iterdir())
+
+
 def test_a_bad_log_level_is_a_usage_error_naming_the_option():
     for args in (("tasks", "list"), ("protocol", "spy"), ("router",)):
         result = runner.invoke(app, [*args, "--log-level", "LOUD"])
