@@ -84,15 +84,17 @@ def test_malformed_message_is_logged_counted_and_dropped(make_node, caplog):
     key = a.key(keys.HELP)
     caplog.set_level(logging.WARNING)
 
-    def received():
+    got: list[Envelope] = []
+
+    def received():  # until the subscription is live, a round's puts may be lost, so count over rounds
         a.session.put(key, b"\xc1garbage")
         a.session.put(key, msgspec.msgpack.encode({"robot": 5}))
         a.publish(keys.HELP, good)
-        return [e for e in b.inbox.drain() if isinstance(e, Envelope)]
+        got.extend(e for e in b.inbox.drain() if isinstance(e, Envelope))
+        return bool(got) and b.inbox.rejected["help: ProtocolError"] >= 2
 
-    got = wait_for(received, what="the good help call after two bad ones")
+    wait_for(received, what="the good help call and two bad ones counted")
     assert all(e.msg == good for e in got)
-    assert b.inbox.rejected["help: ProtocolError"] >= 2
     assert "bad HelpCall on " + key in caplog.text
 
 
